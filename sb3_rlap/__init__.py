@@ -1,0 +1,16 @@
+"""Reinforcement learning with additional planning (RLAP-SOP, RLAP-MOP) for Stable-Baselines3."""
+
+import os
+
+from sb3_rlap.envs import register_envs
+
+register_envs()
+
+from sb3_rlap.ddpg_baseline import DDPGBaseline
+from sb3_rlap.rlap_mop import RLAP_MOP
+from sb3_rlap.rlap_sop import RLAP_SOP
+
+with open(os.path.join(os.path.dirname(__file__), "version.txt")) as file_handler:
+    __version__ = file_handler.read().strip()
+
+__all__ = ["RLAP_MOP", "RLAP_SOP", "DDPGBaseline", "__version__"]

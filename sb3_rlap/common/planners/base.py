@@ -1,0 +1,179 @@
+"""What every planner backend shares: the model it searches over, its result and its interface.
+
+A planner searches the scaled action box ``[-1, 1]^d`` for a batch of states. It knows nothing of
+Stable-Baselines3: it sees the learned models only through :class:`PlanningModel`, so it can be
+tested on hand-written problems.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch as th
+
+from sb3_rlap.common.selection import select_candidates, validate_selection
+
+# (observations (N, obs_dim), actions (N, d)) -> values
+PairFunction = Callable[[th.Tensor, th.Tensor], th.Tensor]
+
+
+@dataclass
+class PlanningModel:
+    """The learned functions a planner evaluates, each on flat batches of (state, action) pairs.
+
+    :param predict_rewards: ``(N, obs_dim), (N, d) -> (N, m)``: the reward model's outputs in its
+        fitted space, monotone increasing in every objective's reward (so Pareto sets and argmaxes
+        are those of the rewards themselves)
+    :param to_rewards: maps ``predict_rewards`` outputs back to reward space (identity for raw fits,
+        ``exp`` for log fits); used where objectives are added or normalised
+    :param q_value: ``(N, obs_dim), (N, d) -> (N,)``: the critic
+    """
+
+    predict_rewards: PairFunction
+    to_rewards: Callable[[th.Tensor], th.Tensor]
+    q_value: PairFunction
+
+
+@dataclass
+class PlanResult:
+    """Actions chosen for a batch of ``B`` states.
+
+    :param actions: scaled actions in ``[-1, 1]``, shape ``(B, d)``
+    :param pareto_sizes: size of the final first front per state (1 for single-objective planning)
+    """
+
+    actions: np.ndarray
+    pareto_sizes: np.ndarray
+
+
+class Planner(ABC):
+    """Evolutionary search over the scaled action box for a batch of states.
+
+    :param action_dim: ``d``
+    :param population_size: individuals per generation (the paper's ``N``)
+    :param n_generations: generations per plan
+    """
+
+    #: Whether :meth:`plan` searches a batch of states in one call (else one state after another).
+    batched: bool = False
+
+    def __init__(self, action_dim: int, population_size: int, n_generations: int) -> None:
+        if population_size < 4:
+            raise ValueError(f"population_size must be >= 4 for crossover and tournaments, got {population_size}")
+        if n_generations < 1:
+            raise ValueError(f"n_generations must be >= 1, got {n_generations}")
+        self.action_dim = action_dim
+        self.population_size = population_size
+        self.n_generations = n_generations
+
+    @abstractmethod
+    def plan(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> PlanResult:
+        """Plan actions for ``obs`` of shape ``(B, obs_dim)`` (already preprocessed for the networks).
+
+        :param rng: source of the search's seeds, so a seeded run is reproducible
+        :param warm_start: optional actions ``(B, d)`` (e.g. the policy's) that seed part of the
+            initial population, see :func:`initial_population`; ``None``: uniform, as in the paper
+        """
+
+
+#: Share of the initial population seeded around a warm-start action, and the noise around it.
+WARM_START_FRACTION = 0.5
+WARM_START_NOISE = 0.1
+
+
+def initial_population(
+    warm_start: np.ndarray | None, population_size: int, action_dim: int, rng: np.random.Generator
+) -> np.ndarray:
+    """Uniform initial population in ``[-1, 1]^d``; with ``warm_start`` (shape ``(d,)``), the first
+    ``WARM_START_FRACTION`` of it is the action itself and Gaussian perturbations of it."""
+    population = rng.uniform(-1.0, 1.0, size=(population_size, action_dim))
+    if warm_start is not None:
+        n_seeded = int(population_size * WARM_START_FRACTION)
+        noise = rng.normal(0.0, WARM_START_NOISE, size=(n_seeded, action_dim))
+        noise[0] = 0.0
+        population[:n_seeded] = np.clip(warm_start + noise, -1.0, 1.0)
+    return population
+
+
+class MultiObjectivePlanner(Planner):
+    """RLAP-MOP's planner (paper Algorithm 2): NSGA-II on the planning objectives, then a selection rule.
+
+    :param planning_objectives: indices of the objectives NSGA-II maximises
+    :param primary_objective: index of the primary objective (for ``q_then_primary`` and ``primary``)
+    :param n_candidates: the paper's ``n``, the Q-filtered set size
+    :param selection: a rule of :data:`sb3_rlap.common.selection.SELECTION_RULES`
+    :param objective_weights: weights of the ``aggregate`` rule, one per objective
+    """
+
+    def __init__(
+        self,
+        action_dim: int,
+        population_size: int,
+        n_generations: int,
+        planning_objectives: list[int],
+        primary_objective: int,
+        n_candidates: int,
+        selection: str,
+        objective_weights: np.ndarray,
+    ) -> None:
+        super().__init__(action_dim, population_size, n_generations)
+        if not 1 <= n_candidates <= population_size:
+            raise ValueError(f"n_candidates must be in [1, population_size={population_size}], got {n_candidates}")
+        self.planning_objectives = list(planning_objectives)
+        self.primary_objective = primary_objective
+        self.n_candidates = n_candidates
+        self.selection = validate_selection(selection)
+        self.objective_weights = np.asarray(objective_weights, dtype=np.float32)
+
+    def choose(
+        self, obs: th.Tensor, population: th.Tensor, rank: th.Tensor, model: PlanningModel
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """Apply the selection rule to final populations.
+
+        :param obs: ``(B, obs_dim)``
+        :param population: ``(B, P, d)``
+        :param rank: ``(B, P)`` non-domination ranks on the planning objectives
+        :return: the chosen actions ``(B, d)`` and the first-front sizes ``(B,)``
+        """
+        batch, pop, dim = population.shape
+        flat_obs = obs.repeat_interleave(pop, dim=0)
+        flat_actions = population.reshape(batch * pop, dim)
+        rewards = model.to_rewards(model.predict_rewards(flat_obs, flat_actions)).reshape(batch, pop, -1)
+        q_values = model.q_value(flat_obs, flat_actions).reshape(batch, pop)
+        weights = th.as_tensor(self.objective_weights, dtype=rewards.dtype, device=rewards.device)
+        index = select_candidates(
+            self.selection,
+            rewards,
+            q_values,
+            rank,
+            self.primary_objective,
+            self.planning_objectives,
+            weights,
+            self.n_candidates,
+        )
+        chosen = th.gather(population, 1, index.view(batch, 1, 1).expand(batch, 1, dim)).squeeze(1)
+        return chosen, (rank == 0).sum(dim=1)
+
+
+class SingleObjectivePlanner(Planner):
+    """RLAP-SOP's planner (paper Algorithm 1): a GA maximising ``sum_i w_i r_i`` in reward space.
+
+    :param objective_weights: ``w``, one weight per objective
+    """
+
+    def __init__(
+        self, action_dim: int, population_size: int, n_generations: int, objective_weights: np.ndarray
+    ) -> None:
+        super().__init__(action_dim, population_size, n_generations)
+        self.objective_weights = np.asarray(objective_weights, dtype=np.float32)
+
+    def fitness(self, obs: th.Tensor, actions: th.Tensor, model: PlanningModel) -> th.Tensor:
+        """Weighted reward sum for flat ``(N, obs_dim), (N, d)`` pairs, shape ``(N,)``."""
+        rewards = model.to_rewards(model.predict_rewards(obs, actions))
+        weights = th.as_tensor(self.objective_weights, dtype=rewards.dtype, device=rewards.device)
+        return (rewards * weights).sum(dim=-1)

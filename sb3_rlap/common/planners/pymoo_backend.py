@@ -1,0 +1,103 @@
+"""pymoo backend: NSGA-II (RLAP-MOP) and a single-objective GA (RLAP-SOP), one state at a time.
+
+Each plan is one ``pymoo.optimize.minimize`` run on a vectorised :class:`ActionProblem` that
+evaluates the whole population with one forward pass of the reward model. Duplicate elimination
+is off: on a continuous box duplicates are rare and pymoo's check costs a large share of a plan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch as th
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.problem import Problem
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+from pymoo.optimize import minimize
+
+from sb3_rlap.common.planners.base import (
+    MultiObjectivePlanner,
+    PairFunction,
+    PlanningModel,
+    PlanResult,
+    SingleObjectivePlanner,
+    initial_population,
+)
+
+
+class ActionProblem(Problem):
+    """Minimise ``-objectives(state, x)`` over ``x`` in ``[-1, 1]^d`` for one fixed state.
+
+    :param obs: the state, shape ``(1, obs_dim)``
+    :param objectives: ``(N, obs_dim), (N, d) -> (N, k)`` values to maximise (or ``(N,)`` for one)
+    :param n_obj: ``k``
+    """
+
+    def __init__(self, obs: th.Tensor, objectives: PairFunction, action_dim: int, n_obj: int) -> None:
+        super().__init__(n_var=action_dim, n_obj=n_obj, xl=-1.0, xu=1.0, vtype=float)
+        self.obs = obs
+        self.objectives = objectives
+
+    def _evaluate(self, x: np.ndarray, out: dict, *args, **kwargs) -> None:
+        actions = th.as_tensor(x, dtype=th.float32, device=self.obs.device)
+        with th.no_grad():
+            values = self.objectives(self.obs.expand(len(actions), -1), actions)
+        out["F"] = -values.reshape(len(actions), -1).double().cpu().numpy()
+
+
+def _seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(2**31 - 1))
+
+
+def _sampling(
+    warm_start: th.Tensor | None, index: int, population_size: int, action_dim: int, rng: np.random.Generator
+) -> np.ndarray | FloatRandomSampling:
+    """pymoo's own uniform sampling, or an explicit warm-started initial population."""
+    if warm_start is None:
+        return FloatRandomSampling()
+    return initial_population(warm_start[index].cpu().numpy(), population_size, action_dim, rng)
+
+
+class PymooNSGA2Planner(MultiObjectivePlanner):
+    """RLAP-MOP's planner on pymoo's ``NSGA2`` (see :class:`MultiObjectivePlanner`)."""
+
+    def plan(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> PlanResult:
+        objectives = self.planning_objectives
+
+        def planning_values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
+            return model.predict_rewards(states, actions)[:, objectives]
+
+        actions, sizes = [], []
+        for i, state in enumerate(obs):
+            problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
+            sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
+            algorithm = NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+            result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
+            population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=obs.device).unsqueeze(0)
+            rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=obs.device).unsqueeze(0)
+            with th.no_grad():
+                chosen, front_size = self.choose(state.unsqueeze(0), population, rank, model)
+            actions.append(chosen[0].cpu().numpy())
+            sizes.append(int(front_size[0]))
+        return PlanResult(np.asarray(actions, dtype=np.float32), np.asarray(sizes))
+
+
+class PymooGAPlanner(SingleObjectivePlanner):
+    """RLAP-SOP's planner on pymoo's single-objective ``GA`` (see :class:`SingleObjectivePlanner`)."""
+
+    def plan(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> PlanResult:
+        def weighted_sum(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
+            return self.fitness(states, actions, model)
+
+        actions = []
+        for i, state in enumerate(obs):
+            problem = ActionProblem(state.unsqueeze(0), weighted_sum, self.action_dim, 1)
+            sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
+            algorithm = GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+            result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
+            actions.append(np.asarray(result.X, dtype=np.float32).reshape(self.action_dim))
+        return PlanResult(np.asarray(actions, dtype=np.float32), np.ones(len(obs), dtype=np.int64))

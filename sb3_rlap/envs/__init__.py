@@ -1,0 +1,60 @@
+"""Environments of the paper, registered with Gymnasium when ``sb3_rlap`` is imported.
+
+Each task comes in two forms: the MO-Gymnasium form (``sb3_rlap/mo-*``: vector reward and
+``reward_space``) and the Stable-Baselines3 form (scalar reward, the sum of all objectives, with
+the vector in ``info["vector_reward"]``), made by MO-Gymnasium's ``LinearReward`` with unit weights.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.registration import load_env_creator, register, registry
+from mo_gymnasium.wrappers import LinearReward
+
+from sb3_rlap.envs.cartpole import MOCartPoleEnv
+
+
+class UnitLinearReward(LinearReward):
+    """MO-Gymnasium's ``LinearReward`` with unit weights, giving every step its own info objects.
+
+    (``LinearReward`` puts the same weight array in every info, which Gymnasium's checker flags.)
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env, weight=np.ones(env.unwrapped.reward_space.shape))  # type: ignore[attr-defined]
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        observation, reward, terminated, truncated, info = super().step(action)
+        info["reward_weights"] = self.w.copy()
+        return observation, float(reward), terminated, truncated, info
+
+
+def make_scalarized(entry_point: str) -> Callable[..., gym.Env]:
+    """Return a factory that builds the MO env at ``entry_point`` and wraps it in ``UnitLinearReward``."""
+
+    def make(**kwargs: Any) -> gym.Env:
+        return UnitLinearReward(load_env_creator(entry_point)(**kwargs))
+
+    return make
+
+
+_TASKS = {
+    "MOCartPole-v0": ("mo-cartpole-v0", "sb3_rlap.envs.cartpole:MOCartPoleEnv"),
+    "Palpation-v0": ("mo-palpation-v0", "sb3_rlap.envs.palpation:MOPalpationEnv"),
+}
+
+
+def register_envs() -> None:
+    """Register both forms of every task (idempotent)."""
+    for scalar_id, (mo_id, entry_point) in _TASKS.items():
+        if f"sb3_rlap/{mo_id}" not in registry:
+            register(id=f"sb3_rlap/{mo_id}", entry_point=entry_point)
+        if f"sb3_rlap/{scalar_id}" not in registry:
+            register(id=f"sb3_rlap/{scalar_id}", entry_point=make_scalarized(entry_point))
+
+
+__all__ = ["MOCartPoleEnv", "UnitLinearReward", "make_scalarized", "register_envs"]

@@ -1,0 +1,172 @@
+"""Multi-objective cart-pole with a continuous force (Pan et al. 2019, section 4.1).
+
+Physics: a cart of mass ``M`` on a rail carries a pendulum of mass ``m`` whose centroid is ``l``
+from the pivot and whose inertia about the centroid is ``J = m l^2 / 3`` (a uniform rod of length
+``2 l``). With ``theta`` the pole angle from upright (positive leaning towards ``+x``) and ``F`` the
+force on the cart, the Lagrangian equations of motion are::
+
+    (M + m) x'' + m l cos(theta) theta'' - m l sin(theta) theta'^2 = F - F0 x'
+    (J + m l^2) theta'' + m l cos(theta) x'' - m g l sin(theta)     = -F1 theta'
+
+They are solved for ``(x'', theta'')`` and integrated with classical Runge-Kutta (RK4) at a fixed
+control period ``dt``, the force held constant over the period.
+
+Constants from the paper (its reference [32]): ``m = 2.2 kg``, ``M = 1.3282 kg``, ``l = 0.304 m``,
+``F0 = 22.915 N/(m/s)`` (cart viscous friction), ``F1 = 0.007056 N m/(rad/s)`` (pivot friction),
+``g = 9.81 m/s^2``.
+
+Constants the paper does not give, chosen here (SPEC section 3) so that a simple controller
+balances the pole and DDPG does not find it trivial:
+
+- ``dt = 0.02 s`` (50 Hz control), RK4;
+- ``bound_theta = 0.3 rad`` and ``bound_x = 0.8 m``: crossing either ends the episode (failure);
+- ``force = 30 N * action`` with ``action`` in ``[-1, 1]``: with 15 N the pole cannot be caught
+  from the bounds, with 30 N a saturated LQR balances from every start;
+- initial state uniform in ``+-0.05`` for each of ``(theta, theta', x, x')``;
+- 200 steps: reaching them is success (``info["is_success"] = True``) and truncates the episode.
+
+State (observation) ``(theta, theta', x, x')``; action: the normalised force, shape ``(1,)``.
+Rewards, both in ``[0, 1]`` and computed on the state after the step:
+
+- ``r_p = exp(-10 |theta / bound_theta|)`` (primary: keep the pole upright);
+- ``r_c = exp(-10 |x / bound_x|)`` (keep the cart centred).
+
+The largest discounted return (``gamma = 0.99``, 200 steps, both rewards 1) is about 173.2.
+
+This class is the MO-Gymnasium form (vector reward, ``reward_space``); ``sb3_rlap/MOCartPole-v0``
+wraps it in MO-Gymnasium's ``LinearReward`` (scalar ``r_p + r_c``, vector in
+``info["vector_reward"]``) so that Stable-Baselines3 trains on it directly.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class MOCartPoleEnv(gym.Env):
+    """Cart-pole with a continuous force and two objectives (pole angle, cart position).
+
+    :param bound_theta: pole-angle bound in radians; ``|theta| > bound_theta`` ends the episode
+    :param bound_x: cart-position bound in metres; ``|x| > bound_x`` ends the episode
+    :param max_force: force in newtons applied for ``action = 1``
+    :param dt: control period in seconds (one RK4 step)
+    :param max_steps: episode length counted as success
+    :param init_noise: half-width of the uniform initial-state distribution (every variable)
+    :param render_mode: ``None`` or ``"rgb_array"``
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    # Physical constants of the paper's cart-pole.
+    gravity = 9.81
+    pole_mass = 2.2
+    cart_mass = 1.3282
+    pole_half_length = 0.304
+    cart_friction = 22.915
+    pole_friction = 0.007056
+
+    def __init__(
+        self,
+        bound_theta: float = 0.3,
+        bound_x: float = 0.8,
+        max_force: float = 30.0,
+        dt: float = 0.02,
+        max_steps: int = 200,
+        init_noise: float = 0.05,
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__()
+        if bound_theta <= 0 or bound_x <= 0 or max_force <= 0 or dt <= 0 or max_steps < 1:
+            raise ValueError("bound_theta, bound_x, max_force and dt must be > 0 and max_steps >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.bound_theta = float(bound_theta)
+        self.bound_x = float(bound_x)
+        self.max_force = float(max_force)
+        self.dt = float(dt)
+        self.max_steps = int(max_steps)
+        self.init_noise = float(init_noise)
+        self.render_mode = render_mode
+        self.pole_inertia = self.pole_mass * self.pole_half_length**2 / 3.0
+
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.reward_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
+        self.reward_dim = 2
+        # Physical limits whose crossing ends the episode: RLAP plans near them.
+        self.state_bounds = np.array(
+            [[-self.bound_theta, -np.inf, -self.bound_x, -np.inf], [self.bound_theta, np.inf, self.bound_x, np.inf]]
+        )
+        self.state = np.zeros(4)
+        self.steps = 0
+
+    def _derivatives(self, state: np.ndarray, force: float) -> np.ndarray:
+        theta, theta_dot, _, x_dot = state
+        m, ml = self.pole_mass, self.pole_mass * self.pole_half_length
+        sin, cos = np.sin(theta), np.cos(theta)
+        a11, a12 = self.cart_mass + m, ml * cos
+        a22 = self.pole_inertia + ml * self.pole_half_length
+        b1 = force - self.cart_friction * x_dot + ml * sin * theta_dot**2
+        b2 = ml * self.gravity * sin - self.pole_friction * theta_dot
+        det = a11 * a22 - a12 * a12
+        x_acc = (b1 * a22 - a12 * b2) / det
+        theta_acc = (a11 * b2 - a12 * b1) / det
+        return np.array([theta_dot, theta_acc, x_dot, x_acc])
+
+    def _rewards(self) -> np.ndarray:
+        theta, _, x, _ = self.state
+        return np.exp(-10.0 * np.abs([theta / self.bound_theta, x / self.bound_x])).astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.state = self.np_random.uniform(-self.init_noise, self.init_noise, size=4)
+        self.steps = 0
+        return self.state.astype(np.float32), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool, dict]:
+        force = self.max_force * float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
+        s, h = self.state, self.dt
+        k1 = self._derivatives(s, force)
+        k2 = self._derivatives(s + 0.5 * h * k1, force)
+        k3 = self._derivatives(s + 0.5 * h * k2, force)
+        k4 = self._derivatives(s + h * k3, force)
+        self.state = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.steps += 1
+
+        theta, _, x, _ = self.state
+        terminated = bool(abs(theta) > self.bound_theta or abs(x) > self.bound_x)
+        truncated = not terminated and self.steps >= self.max_steps
+        info: dict[str, Any] = {"force": force}
+        if terminated or truncated:
+            info["is_success"] = truncated
+        return self.state.astype(np.float32), self._rewards(), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        return _draw_cartpole(self.state, self.bound_x, self.pole_half_length)
+
+
+def _draw_cartpole(
+    state: np.ndarray, bound_x: float, half_length: float, width: int = 400, height: int = 200
+) -> np.ndarray:
+    """A plain side view: rail with its bounds, the cart and the pole, as an RGB array."""
+    img = np.full((height, width, 3), 255, dtype=np.uint8)
+    scale = (width * 0.45) / (bound_x + 2 * half_length)
+    cx0, rail_y = width // 2, int(height * 0.75)
+    img[rail_y, :] = (0, 0, 0)
+    for bound in (-bound_x, bound_x):
+        img[rail_y - 30 : rail_y + 5, int(cx0 + bound * scale)] = (200, 0, 0)
+    theta, _, x, _ = state
+    cart_x = int(cx0 + x * scale)
+    img[rail_y - 12 : rail_y, max(cart_x - 20, 0) : min(cart_x + 20, width)] = (60, 60, 160)
+    tip = np.array([np.sin(theta), np.cos(theta)]) * 2 * half_length * scale
+    for t in np.linspace(0.0, 1.0, 200):
+        px, py = int(cart_x + t * tip[0]), int(rail_y - 12 - t * tip[1])
+        if 0 <= px < width - 2 and 0 <= py < height - 2:
+            img[py : py + 3, px : px + 3] = (180, 120, 40)
+    return img
