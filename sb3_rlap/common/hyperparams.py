@@ -1,0 +1,67 @@
+"""The package's hyperparameter files (rl-zoo3's format) and models built from them.
+
+rl-zoo3 reads the same files for ``sb3-rlap train``; this module serves the scripts that build
+models without rl-zoo3 (examples, the benchmark).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from typing import Any
+
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+HYPERPARAMS_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "hyperparams")
+
+
+def algorithms() -> dict[str, type[BaseAlgorithm]]:
+    """The algorithms of this package by their rl-zoo3 names (``ddpg`` is the paper's baseline)."""
+    from sb3_rlap import RLAP_MOP, RLAP_SOP, DDPGBaseline
+
+    return {"rlap_mop": RLAP_MOP, "rlap_sop": RLAP_SOP, "ddpg": DDPGBaseline}
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[str, Any]:
+    """The entry for ``env_id`` (else ``default``) in ``path`` (default: this package's ``{algo}.yml``)."""
+    path = path or os.path.join(HYPERPARAMS_DIR, f"{algo}.yml")
+    with open(path) as file:
+        entries = yaml.safe_load(file)
+    if env_id in entries:
+        return dict(entries[env_id])
+    if "default" in entries:
+        return dict(entries["default"])
+    raise KeyError(f"{path} has no entry for {env_id!r} and no 'default' entry")
+
+
+def _import(name: str) -> Any:
+    module, _, attr = name.rpartition(".")
+    return getattr(importlib.import_module(module), attr)
+
+
+def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Split an rl-zoo3 entry into the algorithm's keyword arguments and the rest.
+
+    Converts ``noise_type``/``noise_std`` to ``action_noise`` and evaluates ``policy_kwargs``
+    strings (with ``th``, ``nn`` and ``np`` in scope) as rl-zoo3 does.
+
+    :return: ``(kwargs, extra)`` where ``extra`` holds ``n_timesteps``, ``policy`` and ``env_wrapper``
+    """
+    params = dict(hyperparams)
+    extra = {key: params.pop(key) for key in ("n_timesteps", "policy", "env_wrapper", "n_envs") if key in params}
+    noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", 0.1)
+    if noise_type == "normal":
+        params["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
+    elif noise_type == "ornstein-uhlenbeck":
+        params["action_noise"] = OrnsteinUhlenbeckActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
+    elif noise_type is not None:
+        raise ValueError(f"unknown noise_type {noise_type!r}: use 'normal' or 'ornstein-uhlenbeck'")
+    if isinstance(params.get("policy_kwargs"), str):
+        params["policy_kwargs"] = eval(params["policy_kwargs"], {"th": th, "nn": th.nn, "np": np, "dict": dict})
+    if "env_wrapper" in extra and isinstance(extra["env_wrapper"], str):
+        extra["env_wrapper"] = _import(extra["env_wrapper"])
+    return params, extra

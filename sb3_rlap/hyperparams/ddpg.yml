@@ -1,0 +1,49 @@
+# The paper's DDPG baseline (sb3_rlap.DDPGBaseline, registered as `ddpg` by sb3-rlap). SB3's DDPG
+# cannot take separate actor and critic learning rates, so this is RLAP's own class with planning off
+# (no planner, no MSD term, no reward-model updates): the same networks, optimiser and two learning
+# rates as the RLAP entries. `learning_rate` is the critic's, `actor_learning_rate` the actor's.
+
+# Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
+default:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  env_wrapper: mo_gymnasium.wrappers.LinearReward
+  noise_type: 'normal'
+  noise_std: 0.1
+
+sb3_rlap/MOCartPole-v0: &cartpole
+  n_timesteps: 6000
+  policy: 'MlpPolicy'
+  # One hidden layer of 50 units for actor and critic, RMSprop.
+  policy_kwargs: "dict(net_arch=[50], optimizer_class=th.optim.RMSprop)"
+  learning_rate: !!float 1e-3
+  actor_learning_rate: !!float 2.5e-5
+  gamma: 0.99
+  buffer_size: 6000
+  batch_size: 64
+  learning_starts: 200
+  tau: 0.01
+  noise_type: 'normal'
+  noise_std: 0.1
+
+sb3_rlap/mo-cartpole-v0:
+  <<: *cartpole
+  env_wrapper: mo_gymnasium.wrappers.LinearReward
+
+sb3_rlap/Palpation-v0: &palpation
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  policy_kwargs: "dict(net_arch=[50], optimizer_class=th.optim.RMSprop)"
+  learning_rate: !!float 2.5e-5
+  actor_learning_rate: !!float 2.5e-5
+  gamma: 0.99
+  buffer_size: 10000
+  batch_size: 64
+  learning_starts: 200
+  tau: 0.01
+  noise_type: 'normal'
+  noise_std: 0.1
+
+sb3_rlap/mo-palpation-v0:
+  <<: *palpation
+  env_wrapper: mo_gymnasium.wrappers.LinearReward

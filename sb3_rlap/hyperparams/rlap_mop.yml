@@ -1,0 +1,65 @@
+# RLAP-MOP (sb3_rlap.RLAP_MOP). Paper settings (Pan et al. 2019, section 4; SPEC section 1) where the
+# paper gives them; the rest (batch size, buffer, noise, tau, generations, n, H) are ours, documented
+# in the README. `learning_rate` is the critic's, `actor_learning_rate` the actor's.
+
+# Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
+# The env needs a `state_bounds` attribute, or pass one: -params state_bounds:"[[...], [...]]".
+default:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  env_wrapper: mo_gymnasium.wrappers.LinearReward
+  noise_type: 'normal'
+  noise_std: 0.1
+
+sb3_rlap/MOCartPole-v0: &cartpole
+  n_timesteps: 6000
+  policy: 'MlpPolicy'
+  # One hidden layer of 50 units for actor and critic (the reward model copies the critic's), RMSprop.
+  policy_kwargs: "dict(net_arch=[50], optimizer_class=th.optim.RMSprop)"
+  learning_rate: !!float 1e-3
+  actor_learning_rate: !!float 2.5e-5
+  gamma: 0.99
+  buffer_size: 6000
+  batch_size: 64
+  learning_starts: 200
+  tau: 0.01
+  noise_type: 'normal'
+  noise_std: 0.1
+  msd_coef: 1.0
+  msd_coef_growth: !!float 1e-3
+  population_size: 50
+  n_generations: 20
+  n_candidates: 5
+  planned_batch_size: 64
+  danger_fraction: 0.8
+
+sb3_rlap/mo-cartpole-v0:
+  <<: *cartpole
+  env_wrapper: mo_gymnasium.wrappers.LinearReward
+
+sb3_rlap/Palpation-v0: &palpation
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  policy_kwargs: "dict(net_arch=[50], optimizer_class=th.optim.RMSprop)"
+  learning_rate: !!float 2.5e-5
+  actor_learning_rate: !!float 2.5e-5
+  gamma: 0.99
+  buffer_size: 10000
+  batch_size: 64
+  learning_starts: 200
+  tau: 0.01
+  noise_type: 'normal'
+  noise_std: 0.1
+  msd_coef: 1.0
+  msd_coef_growth: !!float 3e-4
+  population_size: 50
+  n_generations: 20
+  n_candidates: 5
+  planned_batch_size: 64
+  danger_fraction: 0.8
+  # Plan on force, normal distance and angle; the small-TCP-motion reward only enters the critic.
+  planning_objectives: [0, 1, 2]
+
+sb3_rlap/mo-palpation-v0:
+  <<: *palpation
+  env_wrapper: mo_gymnasium.wrappers.LinearReward
