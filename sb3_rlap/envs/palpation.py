@@ -121,7 +121,7 @@ in ``info["vector_reward"]``) so that Stable-Baselines3 trains on it directly.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -178,7 +178,7 @@ class MOPalpationEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"``
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     # Finger (tendon-driven compliant section).
     finger_length = 0.05
@@ -237,7 +237,9 @@ class MOPalpationEnv(gym.Env):
         if int(max_steps) != max_steps or max_steps < 1:
             raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         if not 0 <= position_noise < d_begin:
-            raise ValueError(f"position_noise must be in [0, d_begin) so that no reset starts in contact, got {position_noise!r}")
+            raise ValueError(
+                f"position_noise must be in [0, d_begin) so that no reset starts in contact, got {position_noise!r}"
+            )
         if not 0 <= angle_noise < bound_angle:
             raise ValueError(f"angle_noise must be in [0, bound_angle), got {angle_noise!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -252,7 +254,8 @@ class MOPalpationEnv(gym.Env):
         self.position_noise = float(position_noise)
         self.angle_noise = float(angle_noise)
         self.render_mode = render_mode
-        self.max_velocities = np.array([max_linear_speed] * 3 + [max_angular_speed] * 3 + [max_cable_speed], dtype=float)
+        speeds = [max_linear_speed] * 3 + [max_angular_speed] * 3 + [max_cable_speed]
+        self.max_velocities = np.array(speeds, dtype=float)
 
         e_star = self.tissue_modulus / (1.0 - self.tissue_poisson**2)
         r_eff = self.tissue_radius * self.tip_radius / (self.tissue_radius + self.tip_radius)
@@ -303,10 +306,14 @@ class MOPalpationEnv(gym.Env):
             displacement), ``rotation`` psi (turn of the pressing direction) and ``buckled``
         """
         if depth <= 0.0:
-            return {"force": 0.0, "tissue_depth": 0.0, "compression": 0.0, "deflection": 0.0, "rotation": 0.0, "buckled": False}
+            zero = {"force": 0.0, "tissue_depth": 0.0, "compression": 0.0, "deflection": 0.0, "rotation": 0.0}
+            return {**zero, "buckled": False}
         p_cr = self.critical_load(bend)
         s_cr = p_cr / self.finger_stiffness
-        finger_force = self.finger_stiffness * depth if depth <= s_cr else p_cr + self.post_buckling_stiffness * (depth - s_cr)
+        if depth <= s_cr:
+            finger_force = self.finger_stiffness * depth
+        else:
+            finger_force = p_cr + self.post_buckling_stiffness * (depth - s_cr)
         lo, hi = 0.0, min(self.tissue_stiffness * depth**1.5, finger_force)
         for _ in range(60):  # kinematic_depth(F) is strictly increasing in F
             mid = 0.5 * (lo + hi)
@@ -478,8 +485,18 @@ class MOPalpationEnv(gym.Env):
         if q["force"] > 0:
             direction = -q["normal"] * 4.0 * q["force"]  # 4 mm per newton, the force on the tissue
             ax.add_patch(
-                FancyArrow(body[-1, 0], body[-1, 2], direction[0], direction[2], width=0.6, head_width=2.5,
-                           head_length=2.5, length_includes_head=True, color="red", zorder=5)
+                FancyArrow(
+                    body[-1, 0],
+                    body[-1, 2],
+                    direction[0],
+                    direction[2],
+                    width=0.6,
+                    head_width=2.5,
+                    head_length=2.5,
+                    length_includes_head=True,
+                    color="red",
+                    zorder=5,
+                )
             )
         status = " BUCKLED" if q["buckled"] else ""
         ax.set_title(
