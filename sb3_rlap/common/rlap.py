@@ -28,7 +28,7 @@ from torch.nn import functional as F
 
 from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer, VectorRewardReplayBufferSamples
 from sb3_rlap.common.danger_region import DangerRegion, validate_state_bounds
-from sb3_rlap.common.planners import PLANNER_BACKENDS, Planner, PlanningModel
+from sb3_rlap.common.planners import PLANNER_BACKENDS, MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.common.policies import MlpPolicy, RLAPPolicy
 from sb3_rlap.common.reward_model import transform_rewards, untransform_rewards, validate_reward_transform
 
@@ -200,6 +200,7 @@ class RLAP(DDPG):
         self.planner_rng: np.random.Generator | None = None
         self._reset_planner_stats()
         self.planner_fallbacks = 0
+        self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
         if _init_setup_model:
             self._setup_model()
 
@@ -307,12 +308,14 @@ class RLAP(DDPG):
             return self._vec_normalize_env.unnormalize_obs(obs)
         return obs
 
-    def _plan(self, obs: np.ndarray, raw_obs: np.ndarray, policy_actions: np.ndarray) -> np.ndarray:
-        """Scaled actions for ``obs`` (network input) in danger; the policy's where planning fails.
+    def _plan(self, obs: np.ndarray, raw_obs: np.ndarray, policy_actions: np.ndarray, training: bool) -> np.ndarray:
+        """Scaled actions for ``obs`` in danger: the planner's, or the policy's where planning fails.
 
         :param obs: observations as the networks see them, ``(k, obs_dim)``
         :param raw_obs: the same, raw; stored with the planned actions for the MSD term
         :param policy_actions: the scaled actions to fall back to, ``(k, d)``
+        :param training: count the plan in the ``rlap/*`` statistics and keep the planned pairs
+            (not at inference, so ``predict(plan=True)`` leaves the training state alone)
         """
         assert self.planner is not None and self.planner_rng is not None and self.planned_pairs is not None
         actions = policy_actions.copy()
@@ -323,17 +326,18 @@ class RLAP(DDPG):
             with th.no_grad():
                 warm = th.as_tensor(policy_actions[finite], device=self.device) if self.warm_start else None
                 result = self.planner.plan(obs_tensor, self.planning_model, self.planner_rng, warm)
-                planned = th.as_tensor(result.actions, device=self.device)
-                predicted = self.reward_model(obs_tensor, planned)
+                predicted = self.reward_model(obs_tensor, th.as_tensor(result.actions, device=self.device))
             valid = np.isfinite(result.actions).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
-            self._planner_time += time.perf_counter() - start
-            self._planner_calls += 1 if self.planner.batched else int(finite.sum())
-            self._pareto_total += int(result.pareto_sizes.sum())
             rows = np.flatnonzero(finite)[valid]
             actions[rows] = result.actions[valid]
-            self._planned_steps += len(rows)
-            self.planned_pairs.add(raw_obs[rows], actions[rows])
             finite[np.flatnonzero(finite)[~valid]] = False
+            if training:
+                self._planner_time += time.perf_counter() - start
+                self._planner_calls += 1 if self.planner.batched else len(obs_tensor)
+                self._pareto_total += int(result.pareto_sizes[valid].sum())
+                self._planned_steps += len(rows)
+                self.total_planned_steps += len(rows)
+                self.planned_pairs.add(raw_obs[rows], actions[rows])
         n_fallbacks = int((~finite).sum())
         if n_fallbacks:
             if self.planner_fallbacks == 0:
@@ -358,7 +362,7 @@ class RLAP(DDPG):
         raw_obs = self._raw_obs(obs)
         danger = self.danger_region(raw_obs)
         if danger.any():
-            buffer_action[danger] = self._plan(obs[danger], raw_obs[danger], buffer_action[danger])
+            buffer_action[danger] = self._plan(obs[danger], raw_obs[danger], buffer_action[danger], training=True)
             action = self.policy.unscale_action(buffer_action)
         return action, buffer_action
 
@@ -385,7 +389,7 @@ class RLAP(DDPG):
         danger = self.danger_region(raw_obs)
         if danger.any():
             scaled = self.policy.scale_action(np.asarray(action).reshape(len(obs), -1))
-            scaled[danger] = self._plan(obs[danger], raw_obs[danger], scaled[danger])
+            scaled[danger] = self._plan(obs[danger], raw_obs[danger], scaled[danger], training=False)
             action = self.policy.unscale_action(scaled)
             action = action[0] if single else action
         return action, state
@@ -494,15 +498,16 @@ class RLAP(DDPG):
 
     def planner_stats(self) -> dict[str, float]:
         """Planner statistics since the last log dump (the ``rlap/*`` scalars)."""
-        calls = max(self._planner_calls, 1)
-        return {
+        stats = {
             "rlap/planned_fraction": self._planned_steps / max(self._decision_steps, 1),
-            "rlap/planner_ms": 1000.0 * self._planner_time / calls,
+            "rlap/planner_ms": 1000.0 * self._planner_time / max(self._planner_calls, 1),
             "rlap/planner_calls": self._planner_calls,
-            "rlap/pareto_size": self._pareto_total / max(self._planned_steps, 1),
             "rlap/msd_coef": self.current_msd_coef,
             "rlap/planner_fallbacks": self.planner_fallbacks,
         }
+        if isinstance(self.planner, MultiObjectivePlanner):
+            stats["rlap/pareto_size"] = self._pareto_total / max(self._planned_steps, 1)
+        return stats
 
     def dump_logs(self) -> None:
         self._grow_msd_coef()

@@ -52,7 +52,8 @@ def register_envs() -> None:
     """Register both forms of every task (idempotent)."""
     for scalar_id, (mo_id, entry_point) in _TASKS.items():
         if f"sb3_rlap/{mo_id}" not in registry:
-            register(id=f"sb3_rlap/{mo_id}", entry_point=entry_point)
+            # Gymnasium's passive checker expects scalar rewards; mo_gymnasium.make() disables it too.
+            register(id=f"sb3_rlap/{mo_id}", entry_point=entry_point, disable_env_checker=True)
         if f"sb3_rlap/{scalar_id}" not in registry:
             register(id=f"sb3_rlap/{scalar_id}", entry_point=make_scalarized(entry_point))
 

@@ -93,7 +93,9 @@ class MOCartPoleEnv(gym.Env):
         self.render_mode = render_mode
         self.pole_inertia = self.pole_mass * self.pole_half_length**2 / 3.0
 
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        # Generous finite limits: an episode ends long before the state could reach them.
+        high = np.array([np.pi, 50.0, 2.0 * self.bound_x + 1.0, 20.0], dtype=np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.reward_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
         self.reward_dim = 2

@@ -1,0 +1,35 @@
+"""Shared fixtures: tiny, seeded RLAP configurations that keep every test fast."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.noise import NormalActionNoise
+
+th.set_num_threads(1)
+
+CARTPOLE = "sb3_rlap/MOCartPole-v0"
+
+
+def tiny_kwargs(**overrides):
+    """Constructor arguments for a fast run that still plans often on the cart-pole."""
+    kwargs = dict(
+        learning_starts=50,
+        batch_size=32,
+        buffer_size=2000,
+        population_size=8,
+        n_generations=3,
+        planned_batch_size=16,
+        msd_coef_growth=0.05,
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
+        policy_kwargs=dict(net_arch=[16]),
+        seed=0,
+    )
+    kwargs.update(overrides)
+    return kwargs
+
+
+@pytest.fixture
+def tiny():
+    return tiny_kwargs
