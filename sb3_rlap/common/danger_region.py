@@ -48,5 +48,10 @@ class DangerRegion:
         self.threshold = np.where(self.bounded, fraction * (high - low) / 2.0, np.inf)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Boolean mask ``(n_envs,)``: which raw observations ``(n_envs, obs_dim)`` are in danger."""
-        return (np.abs(np.asarray(obs, dtype=np.float64) - self.center) > self.threshold).any(axis=-1)
+        """Boolean mask ``(n_envs,)``: which raw observations ``(n_envs, obs_dim)`` are in danger.
+
+        An observation with NaN or inf anywhere counts as in danger, so that it reaches the
+        planner's fallback (and its count) instead of slipping through as safe.
+        """
+        obs = np.asarray(obs, dtype=np.float64)
+        return (np.abs(obs - self.center) > self.threshold).any(axis=-1) | ~np.isfinite(obs).all(axis=-1)

@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from mo_gymnasium.wrappers import LinearReward
 from stable_baselines3 import DDPG
 from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.buffers import ReplayBuffer
@@ -31,13 +32,12 @@ from sb3_rlap.common.danger_region import DangerRegion, validate_state_bounds
 from sb3_rlap.common.planners import PLANNER_BACKENDS, MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.common.policies import MlpPolicy, RLAPPolicy
 from sb3_rlap.common.reward_model import transform_rewards, untransform_rewards, validate_reward_transform
+from sb3_rlap.common.wrappers import UnitLinearReward
 
 SelfRLAP = TypeVar("SelfRLAP", bound="RLAP")
 
 
 def _has_linear_reward(env: gym.Env) -> bool:
-    from mo_gymnasium.wrappers import LinearReward
-
     while isinstance(env, gym.Wrapper):
         if isinstance(env, LinearReward):
             return True
@@ -49,9 +49,7 @@ def scalarize_mo_env(env: GymEnv | str | None, verbose: int = 0) -> GymEnv | Non
     """Make ``env`` if it is an id; wrap an MO-Gymnasium env (vector reward) in ``LinearReward``."""
     env = maybe_make_env(env, verbose)
     if isinstance(env, gym.Env) and hasattr(env.unwrapped, "reward_space") and not _has_linear_reward(env):
-        from mo_gymnasium.wrappers import LinearReward
-
-        env = LinearReward(env)
+        env = UnitLinearReward(env)
         if verbose >= 1:
             print("Wrapping the MO-Gymnasium env in LinearReward (unit weights): scalar reward = sum of objectives")
     return env
@@ -200,6 +198,7 @@ class RLAP(DDPG):
         self.planner_rng: np.random.Generator | None = None
         self._reset_planner_stats()
         self.planner_fallbacks = 0
+        self.nonfinite_reward_rows = 0
         self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
         if _init_setup_model:
             self._setup_model()
@@ -421,10 +420,22 @@ class RLAP(DDPG):
     def _train_reward_model(self, data: VectorRewardReplayBufferSamples) -> float:
         """One regression step of the reward model on the (transformed) reward vectors of ``data``.
 
-        Rows whose reward vector is NaN or inf are left out rather than fitted.
+        Rows whose reward vector is NaN or inf are left out (counted, warned once) rather than fitted.
         """
         targets = transform_rewards(data.vector_rewards, self.reward_transform)
         finite = th.isfinite(targets).all(dim=1)
+        n_bad = int((~finite).sum())
+        if n_bad:
+            if self.nonfinite_reward_rows == 0:
+                warnings.warn(
+                    f"NaN or inf in info[{self.reward_key!r}]: those transitions are left out of the reward model's "
+                    "fit (counted in rlap/nonfinite_reward_rows; warned once)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+            self.nonfinite_reward_rows += n_bad
+            if n_bad == len(finite):
+                return float("nan")
         loss = F.mse_loss(self.reward_model(data.observations[finite], data.actions[finite]), targets[finite])
         self._check_finite("reward-model loss", loss)
         self.reward_model.optimizer.zero_grad()
@@ -484,8 +495,8 @@ class RLAP(DDPG):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/actor_loss", np.mean(actor_losses))
         self.logger.record("train/critic_loss", np.mean(critic_losses))
-        if reward_losses:
-            self.logger.record("rlap/reward_model_loss", np.mean(reward_losses))
+        if reward_losses and not np.isnan(reward_losses).all():
+            self.logger.record("rlap/reward_model_loss", np.nanmean(reward_losses))
         self.logger.record("rlap/msd_loss", np.mean(msd_losses) if msd_losses else 0.0)
 
     # -------------------------------------------------------------------------------------- logging
@@ -504,6 +515,7 @@ class RLAP(DDPG):
             "rlap/planner_calls": self._planner_calls,
             "rlap/msd_coef": self.current_msd_coef,
             "rlap/planner_fallbacks": self.planner_fallbacks,
+            "rlap/nonfinite_reward_rows": self.nonfinite_reward_rows,
         }
         if isinstance(self.planner, MultiObjectivePlanner):
             stats["rlap/pareto_size"] = self._pareto_total / max(self._planned_steps, 1)

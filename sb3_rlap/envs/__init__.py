@@ -11,26 +11,10 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from gymnasium.envs.registration import load_env_creator, register, registry
-from mo_gymnasium.wrappers import LinearReward
 
+from sb3_rlap.common.wrappers import UnitLinearReward
 from sb3_rlap.envs.cartpole import MOCartPoleEnv
-
-
-class UnitLinearReward(LinearReward):
-    """MO-Gymnasium's ``LinearReward`` with unit weights, giving every step its own info objects.
-
-    (``LinearReward`` puts the same weight array in every info, which Gymnasium's checker flags.)
-    """
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env, weight=np.ones(env.unwrapped.reward_space.shape))  # type: ignore[attr-defined]
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        observation, reward, terminated, truncated, info = super().step(action)
-        info["reward_weights"] = self.w.copy()
-        return observation, float(reward), terminated, truncated, info
 
 
 def make_scalarized(entry_point: str) -> Callable[..., gym.Env]:

@@ -40,7 +40,7 @@ wraps it in MO-Gymnasium's ``LinearReward`` (scalar ``r_p + r_c``, vector in
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -59,7 +59,7 @@ class MOCartPoleEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"``
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012
 
     # Physical constants of the paper's cart-pole.
     gravity = 9.81

@@ -46,8 +46,11 @@ On the buckled branch the finger snaps into its first (cantilever) mode towards 
 sideways by ``w0`` and then deflects as the elastica's ``w = w0 + (4 / pi) sqrt(L (s - P_cr / k_f))``, and the
 pressing direction turns by the mode's end slope ``psi = pi w / (2 L)``. The loaded tip and pressing direction are
 ``p = p0 + s n + w e_t`` (``e_t``: ``e0`` projected on the tissue's tangent plane) and
-``t = cos(psi) t0 + sin(psi) e0``. The state is quasi-static, a function of the 7 observed values (no hysteresis),
-so the task stays Markov.
+``t = cos(psi) t0 + sin(psi) e0``. The straight finger (``P0`` = 8 N > ``bound_F``) reaches the force bound
+before it buckles; a flexed one does not (``P_cr`` = 4.4 N at ``theta`` = 0.2 rad, 3.6 N at 0.3 rad): pulling
+the tendon while pressing makes the finger snap sideways, usually out of the ``dn`` bound (the paper: "the soft
+finger undergoes bucklings when the actuation forces change beyond certain limits"). The contact is quasi-static,
+a function of the 7 observed values (no hysteresis), so the task stays Markov; ``F`` itself is not observed.
 
 **Measured quantities** (all in ``info`` every step): ``force`` ``F``; ``d`` the signed normal distance of the tip
 to the surface (``-delta_t`` in contact, ``-delta`` before); ``dn = |(p_x, p_y)|`` the distance of the tip from the
@@ -56,12 +59,15 @@ normal line through the target; ``d_alpha = arccos(-t_z)`` the angle between the
 
 **Dynamics.** ``action`` in ``[-1, 1]^7`` is scaled by per-dimension velocity limits ``v_max = (v_lin, v_lin,
 v_lin, w_ang, w_ang, w_ang, v_c)`` (TCP velocity, Euler-angle rates, cable velocity) and integrated with the
-control period ``dt`` (explicit Euler, exact for constant velocities): ``s <- s + dt v_max a``.
+control period ``dt`` (explicit Euler, exact for constant velocities): ``s <- s + dt v_max a``, then clipped to
+the cable's range and to the TCP workspace box (``|x|, |y| <= 50`` mm, ``-30 <= z <= 100`` mm, Euler angles within
+``+-90`` deg), which is also the observation space; at the default limits no start can reach its faces in 50
+steps.
 
 **Rewards** (paper eq. 15-16, computed on the state after the step, in the order of ``reward_space``)::
 
     rF = 1 + exp(-10 |F - Fd| / bound_F)    if F > 0 (contact)        in (1, 2]
-    rF = exp(-3 max(d, 0) / d_begin)          if F = 0 (before contact) in (0, 1]
+    rF = exp(-3 max(d, 0) / d_begin)          if F = 0 (before contact) in (0, 1], 1 only at touch (d = 0)
     rn = exp(-10 dn / bound_n)      r_alpha = exp(-10 d_alpha / bound_alpha)      ra = exp(-10 |a_TCP|)
 
 ``a_TCP`` is the first six components of the clipped action in the scaled ``[-1, 1]`` units (so moving the TCP at
@@ -80,7 +86,8 @@ fail); a failing step sets it False. ``info["in_band"]`` gives the same conditio
 
 **Reset noise** (uniform, from ``reset(seed=...)``): tip lateral offset ``+-position_noise`` in x and y; tip normal
 distance ``d_begin +- position_noise``; bend ``theta`` in ``[0, 0.1]`` rad; roll, yaw and the pitch misalignment
-(about the aligned pitch ``theta``) ``+-angle_noise``. The TCP pose is then computed from that tip pose.
+(about the aligned pitch ``theta``) ``+-angle_noise``. The TCP pose is then computed from that tip pose;
+``reset`` returns the same physical quantities in its ``info`` as ``step``.
 
 **Dangerous region** (``state_bounds``, observation units): ``|x|, |y| <= bound_n`` and ``|roll|, |pitch| <=
 bound_alpha``; z, yaw and cable unbounded. ``dn`` and ``d_alpha`` are functions of the whole pose, not single state
@@ -90,38 +97,43 @@ is not a state variable and is left to the reward model.
 
 Constants (class attributes, SI):
 
-====================  ========================  =================================================================
-``L``                 0.05 m                    length of the compliant section
-``r``                 0.006 m                   tendon offset from the neutral axis
-``theta_max``         1.0 rad                   largest bend (cable range ``r theta_max`` = 6 mm)
-``k_f``               1000 N/m                  axial stiffness of the straight finger (3 mm at 3 N)
-``k_b``               150 N/m                   post-buckling axial stiffness
-``EI``                8.1e-3 N m^2              bending stiffness, gives ``P0 = pi^2 EI / (4 L^2)`` = 8.0 N
-``theta_b``           0.25 rad                  pre-curvature that halves the buckling load
-``w0``                3 mm                      sideways snap of the tip at buckling
-``R_t``               0.04 m                    tissue radius of curvature (convex)
-``rho``               0.008 m                   fingertip radius
-``E``, ``nu``         150 kPa, 0.45             tissue (silicone phantom) modulus and Poisson ratio, ``k_t`` =
-                                                2.05e4 N/m^1.5: 2.8 mm penetration at 3 N
-rate 3                (pre-contact rF)          see the rewards
-====================  ========================  =================================================================
+======================  ========================  ===================================================================
+``L``                   0.05 m                    length of the compliant section
+``r``                   0.006 m                   tendon offset from the neutral axis
+``theta_max``           1.0 rad                   largest bend (cable range ``r theta_max`` = 6 mm)
+``k_f``                 1000 N/m                  axial stiffness of the straight finger (3 mm at 3 N)
+``k_b``                 150 N/m                   post-buckling axial stiffness
+``EI``                  8.1e-3 N m^2              bending stiffness, gives ``P0 = pi^2 EI / (4 L^2)`` = 8.0 N
+``theta_b``             0.25 rad                  pre-curvature that halves the buckling load
+``w0``                  3 mm                      sideways snap of the tip at buckling
+``R_t``                 0.04 m                    tissue radius of curvature (convex)
+``rho``                 0.008 m                   fingertip radius
+``E``, ``nu``           150 kPa, 0.45             tissue (silicone phantom) modulus and Poisson ratio, ``k_t`` =
+                                                  2.05e4 N/m^1.5: 2.8 mm penetration at 3 N
+``approach_rate``       3                         rate of the pre-contact ``rF`` (see the rewards)
+``success_tolerance``   0.15                      success band ``|F - Fd| < 0.15 Fd`` (the paper's)
+``max_initial_bend``    0.1 rad                   reset bend drawn from ``[0, 0.1]``
+workspace               see the dynamics          TCP box, the observation space's bounds
+======================  ========================  ===================================================================
 
 Constructor defaults (all configurable): ``d_begin`` 0.015 m (0.020 and 0.025 are the paper's harder variants),
 ``Fd`` 3 N, ``bound_F`` 6 N, ``bound_n`` 5 mm, ``bound_alpha`` 0.3 rad, ``dt`` 0.1 s, ``v_lin`` 8 mm/s,
-``w_ang`` 0.2 rad/s, ``v_c`` 2 mm/s, ``position_noise`` 1 mm, ``angle_noise`` 0.05 rad. With them the finger must
-travel ``d + 5.8`` mm to press with 3 N (2.8 mm in the tissue, 3 mm of finger compression), which takes at least
-26 steps from 15 mm, 32 from 20 mm and 39 from 25 mm (at 0.8 mm a step): the harder starts leave little time to
-correct. :func:`proportional_controller` (a deadbeat proportional law on the known geometry) solves all three.
+``w_ang`` 0.2 rad/s, ``v_c`` 2 mm/s, ``position_noise`` 1 mm, ``angle_noise`` 0.05 rad, 50 steps. With them the
+TCP must travel ``d + 5.8`` mm to press with 3 N (2.8 mm in the tissue, 3 mm of finger compression) at 0.8 mm a
+step: :func:`proportional_controller` (a deadbeat proportional law on the known geometry) first enters the force
+band at step 24-27 from 15 mm, 31-33 from 20 mm and 37-39 from 25 mm and succeeds in 20 of 20 seeded episodes at
+each distance, so the harder starts leave little time to correct; uniformly random actions succeed in none of 100
+episodes and fail (leave a bound) in about three quarters of them.
 
 This class is the MO-Gymnasium form (vector reward ``(rF, rn, r_alpha, ra)``, ``reward_space``);
-``sb3_rlap/Palpation-v0`` wraps it in MO-Gymnasium's ``LinearReward`` (scalar ``rF + rn + r_alpha + ra``, vector
-in ``info["vector_reward"]``) so that Stable-Baselines3 trains on it directly.
+``sb3_rlap/Palpation-v0`` wraps it in MO-Gymnasium's ``LinearReward`` with unit weights (scalar
+``rF + rn + r_alpha + ra``, vector in ``info["vector_reward"]``) so that Stable-Baselines3 trains on it directly.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -178,7 +190,7 @@ class MOPalpationEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"``
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (as gym.Env)
 
     # Finger (tendon-driven compliant section).
     finger_length = 0.05
@@ -198,6 +210,10 @@ class MOPalpationEnv(gym.Env):
     approach_rate = 3.0
     max_initial_bend = 0.1
     success_tolerance = 0.15
+    # TCP workspace box (target frame), the observation space's bounds.
+    workspace_lateral = 0.05
+    workspace_floor = -0.03
+    workspace_ceiling = 0.1
 
     def __init__(
         self,
@@ -240,6 +256,8 @@ class MOPalpationEnv(gym.Env):
             raise ValueError(
                 f"position_noise must be in [0, d_begin) so that no reset starts in contact, got {position_noise!r}"
             )
+        if d_begin + position_noise + self.finger_length * self.max_initial_bend >= self.workspace_ceiling:
+            raise ValueError(f"d_begin + position_noise must stay below the workspace ceiling, got {d_begin!r}")
         if not 0 <= angle_noise < bound_angle:
             raise ValueError(f"angle_noise must be in [0, bound_angle), got {angle_noise!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -262,7 +280,15 @@ class MOPalpationEnv(gym.Env):
         self.tissue_stiffness = 4.0 / 3.0 * e_star * math.sqrt(r_eff)
         self.euler_load = math.pi**2 * self.bending_stiffness / (4.0 * self.finger_length**2)
 
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(7,), dtype=np.float32)
+        cable_range = self.tendon_offset * self.max_bend
+        self.workspace = np.array(
+            [
+                [-self.workspace_lateral] * 2 + [self.workspace_floor] + [-math.pi / 2] * 3 + [-cable_range],
+                [self.workspace_lateral] * 2 + [self.workspace_ceiling] + [math.pi / 2] * 3 + [0.0],
+            ]
+        )
+        self._obs_bounds = (self.workspace * OBS_SCALE).astype(np.float32)
+        self.observation_space = spaces.Box(self._obs_bounds[0], self._obs_bounds[1], dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32)
         self.reward_space = spaces.Box(
             low=np.zeros(4, dtype=np.float32), high=np.array([2.0, 1.0, 1.0, 1.0], dtype=np.float32), dtype=np.float32
@@ -382,7 +408,8 @@ class MOPalpationEnv(gym.Env):
         return np.asarray(obs, dtype=float) / OBS_SCALE
 
     def _obs(self) -> np.ndarray:
-        return (self.state * OBS_SCALE).astype(np.float32)
+        obs = (self.state * OBS_SCALE).astype(np.float32)
+        return np.clip(obs, self._obs_bounds[0], self._obs_bounds[1])
 
     def _info(self, quantities: dict[str, Any]) -> dict[str, Any]:
         keys = ("force", "d", "dn", "d_alpha", "buckled")
@@ -429,8 +456,7 @@ class MOPalpationEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool, dict]:
         act = np.clip(np.asarray(action, dtype=float).reshape(7), -1.0, 1.0)
         state = self.state + self.dt * self.max_velocities * act
-        state[6] = np.clip(state[6], -self.tendon_offset * self.max_bend, 0.0)
-        self.state = state
+        self.state = np.clip(state, self.workspace[0], self.workspace[1])
         self.steps += 1
         q = self.contact_state(self.state)
         self._last, self._last_action = q, act
@@ -446,26 +472,37 @@ class MOPalpationEnv(gym.Env):
             return None
         return self._draw()
 
-    def _draw(self, width: int = 480, height: int = 480) -> np.ndarray:
+    def _draw(self, width: int = 640, height: int = 420) -> np.ndarray:
         """Side view (target x-z plane, millimetres): tissue, allowed band, finger, TCP and the contact force."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
-        from matplotlib.patches import Circle, FancyArrow
 
         q, state, mm = self._last, self.state, 1e3
         fig = Figure(figsize=(width / 100, height / 100), dpi=100)
-        FigureCanvasAgg(fig)
-        ax = fig.add_axes((0.1, 0.08, 0.87, 0.8))
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.add_axes((0.08, 0.11, 0.64, 0.76))
         ax.set_xlim(-30, 30)
-        ax.set_ylim(-15, 85)
+        ax.set_ylim(-20, 40)
         ax.set_aspect("equal")
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("z along the tissue normal [mm]")
-        ax.add_patch(Circle((0, -self.tissue_radius * mm), self.tissue_radius * mm, color=(0.96, 0.75, 0.75), zorder=0))
+        ax.set_xlabel("x [mm] (side view of the x-z plane)", fontsize=8)
+        ax.set_ylabel("z along the target normal [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
         bn = self.bound_normal * mm
-        ax.axvspan(-bn, bn, color=(0.85, 0.95, 0.85), zorder=-1, label="|dn| <= bound_n")
-        ax.plot([0, 0], [-15, 85], "--", color="green", lw=1, label="target normal")
-        ax.plot([0], [0], "o", color="darkgreen", ms=5)
+        ax.axvspan(-bn, bn, color=(0.86, 0.95, 0.86), zorder=0, label="allowed |dn| <= bound_n")
+        # Tissue: the sphere's section, indented by the Hertz penetration around the tip.
+        radius = self.tissue_radius * mm
+        xs = np.linspace(-30.0, 30.0, 241)
+        surface = -radius + np.sqrt(np.maximum(radius**2 - xs**2, 0.0))
+        tip = q["tip"] * mm
+        if q["force"] > 0:
+            dent = -q["d"] * mm
+            r_eff = self.tissue_radius * self.tip_radius / (self.tissue_radius + self.tip_radius) * mm
+            spread = math.sqrt(r_eff * dent) + 1.0  # the Hertz contact radius sqrt(R_eff delta_t), plus 1 mm
+            surface = surface - dent * np.exp(-(((xs - tip[0]) / spread) ** 2))
+        ax.fill_between(xs, surface, -20.0, color=(0.96, 0.76, 0.76), zorder=1, label="tissue")
+        ax.plot(xs, surface, color=(0.75, 0.35, 0.35), lw=1, zorder=1)
+        ax.plot([0, 0], [-20, 40], "--", color="green", lw=1, zorder=2, label="target normal")
+        ax.plot([0], [0], "o", color="darkgreen", ms=5, zorder=2, label="target TiO")
         # Finger body: the loaded arc, displacements blended along its length (compression linear, buckling mode).
         bend, rot = q["bend"], euler_to_matrix(*state[3:6])
         points = []
@@ -473,41 +510,41 @@ class MOPalpationEnv(gym.Env):
             lateral, axial = _arc_point(u * self.finger_length, u * bend)
             p = q["base"] + rot @ np.array([lateral, 0.0, -axial])
             mode = (1.0 - math.cos(0.5 * math.pi * u)) * q["deflection"]
-            p = p + u * q["compression"] * q["normal"] + mode * q["lateral"]
-            points.append(p * mm)
+            points.append((p + u * q["compression"] * q["normal"] + mode * q["lateral"]) * mm)
         body = np.array(points)
-        ax.plot(body[:, 0], body[:, 2], "-", color=(0.95, 0.55, 0.1), lw=9, solid_capstyle="round", label="soft finger")
-        flange = np.array([q["base"], q["base"] + rot @ np.array([0.0, 0.0, 0.02])]) * mm
-        ax.plot(flange[:, 0], flange[:, 2], "-", color="gray", lw=6, label="rod to the arm")
-        ax.plot([body[-1, 0]], [body[-1, 2]], "o", color="saddlebrown", ms=6, label="tip")
+        ax.plot(
+            body[:, 0],
+            body[:, 2],
+            "-",
+            color=(0.95, 0.55, 0.1),
+            lw=9,
+            solid_capstyle="round",
+            zorder=3,
+            label="soft finger",
+        )
+        ax.plot([tip[0]], [tip[2]], "o", color="saddlebrown", ms=6, zorder=4, label="tip")
         tcp = state[:3] * mm
-        ax.plot([tcp[0]], [tcp[2]], "x", color="blue", ms=9, mew=2, label="TCP")
-        if q["force"] > 0:
-            direction = -q["normal"] * 4.0 * q["force"]  # 4 mm per newton, the force on the tissue
-            ax.add_patch(
-                FancyArrow(
-                    body[-1, 0],
-                    body[-1, 2],
-                    direction[0],
-                    direction[2],
-                    width=0.6,
-                    head_width=2.5,
-                    head_length=2.5,
-                    length_includes_head=True,
-                    color="red",
-                    zorder=5,
-                )
+        ax.plot([tcp[0]], [tcp[2]], "x", color="blue", ms=8, mew=2, zorder=5, label="TCP")
+        if q["force"] > 0:  # the force on the tissue, 2.5 mm per newton
+            arrow = -q["normal"] * 2.5 * q["force"]
+            ax.annotate(
+                "",
+                xy=(tip[0] + arrow[0], tip[2] + arrow[2]),
+                xytext=(tip[0], tip[2]),
+                zorder=6,
+                annotation_clip=False,
+                arrowprops={"arrowstyle": "-|>", "color": "red", "lw": 2.5},
             )
-        status = " BUCKLED" if q["buckled"] else ""
+            ax.plot([], [], "-", color="red", lw=2.5, label="force on tissue (2.5 mm/N)")
+        status = "   BUCKLED" if q["buckled"] else ""
         ax.set_title(
-            f"step {self.steps}   F = {q['force']:.2f} N (Fd {self.desired_force:g})   d = {q['d'] * mm:.1f} mm\n"
+            f"step {self.steps}   F = {q['force']:.2f} N (Fd = {self.desired_force:g} N)   d = {q['d'] * mm:.1f} mm\n"
             f"dn = {q['dn'] * mm:.2f} mm   d_alpha = {math.degrees(q['d_alpha']):.1f} deg{status}",
             fontsize=9,
         )
-        ax.legend(loc="upper right", fontsize=7)
-        fig.canvas.draw()
-        image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-        return image
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def proportional_controller(obs: np.ndarray, env: gym.Env, gain: float = 1.0) -> np.ndarray:
