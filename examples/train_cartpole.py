@@ -1,0 +1,63 @@
+"""Train RLAP-MOP on the multi-objective cart-pole with the paper's settings, then print ER/SR.
+
+The run logs to TensorBoard (``tensorboard --logdir runs/tensorboard``: SB3's scalars and the
+``rlap/*`` ones: planned fraction, planner time, Pareto-set size, lambda, MSD and reward-model
+losses), shows a progress bar, saves the model, and evaluates the deterministic policy on the 20
+seeded start states of the benchmark (SPEC section 2): ER is the discounted return (gamma 0.99),
+SR the share of episodes that last 200 steps.
+
+    python examples/train_cartpole.py                      # RLAP-MOP, 6000 steps, seed 0
+    python examples/train_cartpole.py --algo ddpg          # the paper's DDPG baseline
+    python examples/train_cartpole.py --planner-backend torch --timesteps 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import gymnasium as gym
+import torch as th
+
+import sb3_rlap
+from sb3_rlap.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
+from sb3_rlap.common.hyperparams import algorithms, load_hyperparams, model_kwargs
+
+ENV_ID = "sb3_rlap/MOCartPole-v0"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--algo", default="rlap_mop", choices=sorted(algorithms()))
+    parser.add_argument("--timesteps", type=int, default=None, help="default: the paper's 6000")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--planner-backend", default=None, help="pymoo (default) or torch")
+    parser.add_argument("--out", default="runs", help="folder for the TensorBoard logs and the saved model")
+    parser.add_argument("--eval-episodes", type=int, default=20)
+    args = parser.parse_args()
+    th.set_num_threads(1)  # the networks are tiny: threads cost more than they give
+
+    kwargs, extra = model_kwargs(load_hyperparams(args.algo, ENV_ID), action_dim=1)
+    if args.planner_backend is not None and args.algo != "ddpg":
+        kwargs["planner_backend"] = args.planner_backend
+    model = algorithms()[args.algo](
+        extra["policy"], ENV_ID, seed=args.seed, tensorboard_log=os.path.join(args.out, "tensorboard"), **kwargs
+    )
+    timesteps = args.timesteps or int(extra["n_timesteps"])
+    print(f"sb3_rlap {sb3_rlap.__version__}: training {args.algo} on {ENV_ID} for {timesteps} steps (seed {args.seed})")
+    model.learn(timesteps, progress_bar=True, tb_log_name=args.algo)
+    path = os.path.join(args.out, f"{args.algo}_cartpole_seed{args.seed}.zip")
+    model.save(path)
+
+    envs = [gym.make(ENV_ID) for _ in range(args.eval_episodes)]
+    seeds = [EVAL_SEED_OFFSET + i for i in range(args.eval_episodes)]
+    metrics = evaluate(model, envs, seeds)
+    best = max_discounted_return(envs[0])
+    print(f"saved {path}; TensorBoard: tensorboard --logdir {os.path.join(args.out, 'tensorboard')}")
+    print(f"planned steps during training: {getattr(model, 'total_planned_steps', 0)} of {model.num_timesteps}")
+    print(f"ER = {metrics['ER']:.1f} ({metrics['ER'] / best:.0%} of the maximum {best:.1f})")
+    print(f"SR = {metrics['SR']:.2f} ({args.eval_episodes} seeded episodes, mean length {metrics['length']:.0f})")
+
+
+if __name__ == "__main__":
+    main()
