@@ -91,7 +91,9 @@ class VectorRewardReplayBuffer(ReplayBuffer):
         self.vector_rewards[self.pos] = vector_rewards
         super().add(obs, next_obs, action, reward, done, infos)
 
-    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> VectorRewardReplayBufferSamples:
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> VectorRewardReplayBufferSamples:
         # As ReplayBuffer._get_samples, keeping the env indices to read the matching reward vectors.
         env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
         if self.optimize_memory_usage:
@@ -99,10 +101,11 @@ class VectorRewardReplayBuffer(ReplayBuffer):
         else:
             next_obs = self.next_observations[batch_inds, env_indices, :]
         dones = self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])
+        obs = self._normalize_obs(self.observations[batch_inds, env_indices, :], env)
         return VectorRewardReplayBufferSamples(
-            observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices, :], env)),
+            observations=self.to_torch(obs),  # type: ignore[arg-type]
             actions=self.to_torch(self.actions[batch_inds, env_indices, :]),
-            next_observations=self.to_torch(self._normalize_obs(next_obs, env)),
+            next_observations=self.to_torch(self._normalize_obs(next_obs, env)),  # type: ignore[arg-type]
             dones=self.to_torch(dones.reshape(-1, 1)),
             rewards=self.to_torch(self._normalize_reward(self.rewards[batch_inds, env_indices].reshape(-1, 1), env)),
             discounts=None,

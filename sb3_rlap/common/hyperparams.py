@@ -52,7 +52,9 @@ def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str
     :return: ``(kwargs, extra)`` where ``extra`` holds ``n_timesteps``, ``policy`` and ``env_wrapper``
     """
     params = dict(hyperparams)
-    extra = {key: params.pop(key) for key in ("n_timesteps", "policy", "env_wrapper", "n_envs") if key in params}
+    extra: dict[str, Any] = {
+        key: params.pop(key) for key in ("n_timesteps", "policy", "env_wrapper", "n_envs") if key in params
+    }
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", 0.1)
     if noise_type == "normal":
         params["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))

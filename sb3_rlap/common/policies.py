@@ -72,7 +72,9 @@ class RLAPPolicy(TD3Policy):
         super()._build(lr_schedule)
         self.reward_model = self.make_reward_model()
         self.reward_model.optimizer = self.reward_optimizer_class(
-            self.reward_model.parameters(), lr=self.reward_learning_rate, **self.reward_optimizer_kwargs
+            self.reward_model.parameters(),
+            lr=self.reward_learning_rate,  # type: ignore[call-arg]
+            **self.reward_optimizer_kwargs,
         )
 
     def make_reward_model(self) -> RewardModel:
@@ -81,7 +83,7 @@ class RLAPPolicy(TD3Policy):
         return RewardModel(
             self.observation_space,
             self.action_space,  # type: ignore[arg-type]
-            net_arch=arch,
+            net_arch=arch,  # type: ignore[arg-type]
             features_extractor=features_extractor,
             features_dim=features_extractor.features_dim,
             reward_dim=self.reward_dim,

@@ -70,5 +70,5 @@ class RewardModel(BaseModel):
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         with th.set_grad_enabled(self.training):
-            features = self.extract_features(obs, self.features_extractor)
+            features = self.extract_features(obs, self.features_extractor)  # type: ignore[arg-type]
         return self.net(th.cat([features, actions], dim=1))

@@ -47,6 +47,8 @@ def _has_linear_reward(env: gym.Env) -> bool:
 
 def scalarize_mo_env(env: GymEnv | str | None, verbose: int = 0) -> GymEnv | None:
     """Make ``env`` if it is an id; wrap an MO-Gymnasium env (vector reward) in ``LinearReward``."""
+    if env is None:
+        return None
     env = maybe_make_env(env, verbose)
     if isinstance(env, gym.Env) and hasattr(env.unwrapped, "reward_space") and not _has_linear_reward(env):
         env = UnitLinearReward(env)
@@ -131,11 +133,11 @@ class RLAP(DDPG):
         planning: bool = True,
         _init_setup_model: bool = True,
     ) -> None:
-        env = scalarize_mo_env(env, verbose)
-        if env is not None and not isinstance(env.action_space, spaces.Box):
+        made = scalarize_mo_env(env, verbose)
+        if made is not None and not isinstance(made.action_space, spaces.Box):
             raise TypeError(
                 f"RLAP plans over a continuous action box: the action space must be gymnasium.spaces.Box, got "
-                f"{env.action_space}. Use an env with continuous actions (or a discrete-action algorithm)."
+                f"{made.action_space}. Use an env with continuous actions (or a discrete-action algorithm)."
             )
         if (
             planning
@@ -148,7 +150,7 @@ class RLAP(DDPG):
             )
         super().__init__(
             policy=policy,
-            env=env,  # type: ignore[arg-type]
+            env=made,  # type: ignore[arg-type]
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -258,7 +260,7 @@ class RLAP(DDPG):
         update_learning_rate(self.actor.optimizer, self.actor_lr_schedule(1.0))
         self.reward_model = self.policy.reward_model
         if self.planned_pairs is None:
-            action_dim = int(np.prod(self.action_space.shape))
+            action_dim = int(np.prod(self.action_space.shape))  # type: ignore[arg-type]
             self.planned_pairs = PlannedPairsBuffer(self.planned_batch_size, obs_dim, action_dim)
         if self.planner_rng is None:
             self.planner_rng = np.random.default_rng(self.seed)
@@ -304,7 +306,7 @@ class RLAP(DDPG):
     def _raw_obs(self, obs: np.ndarray) -> np.ndarray:
         """Observations in physical units (before VecNormalize), where the bounds are defined."""
         if self._vec_normalize_env is not None:
-            return self._vec_normalize_env.unnormalize_obs(obs)
+            return self._vec_normalize_env.unnormalize_obs(obs)  # type: ignore[return-value]
         return obs
 
     def _plan(self, obs: np.ndarray, raw_obs: np.ndarray, policy_actions: np.ndarray, training: bool) -> np.ndarray:
@@ -406,7 +408,7 @@ class RLAP(DDPG):
             return None
         obs, actions = self.planned_pairs.pairs()
         if self._vec_normalize_env is not None:
-            obs = self._vec_normalize_env.normalize_obs(obs)
+            obs = self._vec_normalize_env.normalize_obs(obs)  # type: ignore[assignment]
         return th.as_tensor(obs, device=self.device), th.as_tensor(actions, device=self.device)
 
     @staticmethod
@@ -473,7 +475,7 @@ class RLAP(DDPG):
             critic_losses.append(critic_loss.item())
 
             if self.planning:
-                reward_losses.append(self._train_reward_model(data))
+                reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
 
             # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12).
             actor_loss = -self.critic.q1_forward(data.observations, self.actor(data.observations)).mean()

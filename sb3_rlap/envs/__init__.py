@@ -21,7 +21,7 @@ def make_scalarized(entry_point: str) -> Callable[..., gym.Env]:
     """Return a factory that builds the MO env at ``entry_point`` and wraps it in ``UnitLinearReward``."""
 
     def make(**kwargs: Any) -> gym.Env:
-        return UnitLinearReward(load_env_creator(entry_point)(**kwargs))
+        return UnitLinearReward(load_env_creator(entry_point)(**kwargs))  # type: ignore[arg-type]
 
     return make
 

@@ -1,0 +1,194 @@
+"""The benchmark's metrics (SPEC section 2) and the callback that measures them during training.
+
+Every algorithm and seed is evaluated on the same start states: a separate eval env per episode,
+reset with seed ``EVAL_SEED_OFFSET + i``. The policy is deterministic, and evaluation leaves the
+training untouched (its own envs; with planning, the planner's RNG and planned pairs are restored),
+so a run's training is the same whether or how often it is evaluated.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+
+ER_GAMMA = 0.99  # SPEC section 2: ER is discounted with 0.99 whatever the training gamma
+EVAL_SEED_OFFSET = 10_000
+BASE_METRICS = ("ER", "SR", "return", "length")
+PLAN_SUFFIX = "_plan"
+
+# RLAP attributes that predict(plan=True) changes: restored so that evaluating never alters training.
+_PLANNER_STATE = (
+    "planner_rng",
+    "planned_pairs",
+    "_planned_steps",
+    "_planner_calls",
+    "_planner_time",
+    "_pareto_total",
+    "total_planned_steps",
+    "planner_fallbacks",
+)
+
+
+def can_plan(model: BaseAlgorithm) -> bool:
+    """Whether ``model.predict(..., plan=True)`` works (an RLAP model built with planning)."""
+    return bool(getattr(model, "planning", False))
+
+
+@contextmanager
+def preserved_planner_state(model: BaseAlgorithm) -> Iterator[None]:
+    """Restore the planner's RNG, planned pairs and counters on exit."""
+    saved = {name: copy.deepcopy(getattr(model, name)) for name in _PLANNER_STATE if hasattr(model, name)}
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            setattr(model, name, value)
+
+
+def max_discounted_return(env: gym.Env, gamma: float = ER_GAMMA) -> float | None:
+    """The largest possible ER, ``sum(reward_space.high) * (1 - gamma^T) / (1 - gamma)``.
+
+    ``T`` is the registered ``max_episode_steps`` or the env's ``max_steps`` attribute; ``None``
+    where the env has no finite ``reward_space.high`` or no episode limit.
+    """
+    reward_space = getattr(env.unwrapped, "reward_space", None)
+    high = getattr(reward_space, "high", None)
+    horizon = env.spec.max_episode_steps if env.spec is not None else None
+    horizon = horizon or getattr(env.unwrapped, "max_steps", None)
+    if high is None or horizon is None or not np.all(np.isfinite(high)):
+        return None
+    return float(np.sum(high)) * (1.0 - gamma ** int(horizon)) / (1.0 - gamma)
+
+
+def evaluate(
+    model: BaseAlgorithm,
+    envs: list[gym.Env],
+    seeds: list[int],
+    gamma: float = ER_GAMMA,
+    plan: bool = False,
+) -> dict[str, float]:
+    """Run one deterministic episode per env (all in lockstep, batched predictions) and average.
+
+    :param model: the policy to evaluate
+    :param envs: one env per episode, SB3 form (scalar reward; the vector in ``info["vector_reward"]``)
+    :param seeds: the reset seed of each env
+    :param gamma: the ER discount
+    :param plan: act with ``predict(plan=True)`` (RLAP's planning at inference)
+    :return: ``ER``, ``SR``, ``return``, ``length`` and ``return_obj{j}`` per objective, each the mean
+        over episodes; SR is NaN when the env reports no ``is_success``
+    """
+    n = len(envs)
+    observations = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds, strict=True)]
+    discounted, undiscounted = np.zeros(n), np.zeros(n)
+    lengths, success = np.zeros(n, dtype=int), np.full(n, np.nan)
+    objectives: np.ndarray | None = None
+    active = np.ones(n, dtype=bool)
+    extra = {"plan": True} if plan else {}
+    while active.any():
+        rows = np.flatnonzero(active)
+        actions, _ = model.predict(np.stack([observations[i] for i in rows]), deterministic=True, **extra)
+        for action, i in zip(actions, rows, strict=True):
+            obs, reward, terminated, truncated, info = envs[i].step(action)
+            vector = np.atleast_1d(np.asarray(info.get("vector_reward", reward), dtype=float))
+            if objectives is None:
+                objectives = np.zeros((n, vector.size))
+            scalar = float(np.sum(reward))  # an unscalarised MO env: unit weights, as the critic's reward
+            discounted[i] += gamma ** lengths[i] * scalar
+            undiscounted[i] += scalar
+            objectives[i] += vector
+            lengths[i] += 1
+            if terminated or truncated:
+                active[i] = False
+                if "is_success" in info:
+                    success[i] = float(bool(info["is_success"]))
+            else:
+                observations[i] = obs
+    metrics = {
+        "ER": float(discounted.mean()),
+        "SR": float(success.mean()),
+        "return": float(undiscounted.mean()),
+        "length": float(lengths.mean()),
+    }
+    assert objectives is not None  # every episode has at least one step
+    for j, value in enumerate(objectives.mean(axis=0)):
+        metrics[f"return_obj{j}"] = float(value)
+    return metrics
+
+
+class BenchmarkEvalCallback(BaseCallback):
+    """Evaluate at step 0, every ``eval_freq`` steps and after the last training step.
+
+    :param make_env: builds one eval env (the SB3 form, wrapped as for training)
+    :param eval_freq: environment steps between evaluations
+    :param n_episodes: episodes per evaluation (start states ``EVAL_SEED_OFFSET + i``)
+    :param total_timesteps: the run's length, so the last evaluation sees the fully trained model
+    :param eval_plan: evaluate with ``plan=True`` as well (columns suffixed ``_plan``), RLAP only
+    :param gamma: the ER discount
+    """
+
+    def __init__(
+        self,
+        make_env: Callable[[], gym.Env],
+        eval_freq: int,
+        n_episodes: int,
+        total_timesteps: int,
+        eval_plan: bool = False,
+        gamma: float = ER_GAMMA,
+    ) -> None:
+        super().__init__(verbose=0)
+        if eval_freq < 1 or n_episodes < 1:
+            raise ValueError(f"eval_freq and eval_episodes must be >= 1, got {eval_freq}, {n_episodes}")
+        self.make_env = make_env
+        self.eval_freq = eval_freq
+        self.n_episodes = n_episodes
+        self.total_timesteps = total_timesteps
+        self.eval_plan = eval_plan
+        self.gamma = gamma
+        self.seeds = [EVAL_SEED_OFFSET + i for i in range(n_episodes)]
+        self.envs: list[gym.Env] = []
+        self.curve: list[dict[str, Any]] = []
+        self.eval_seconds = 0.0
+        self._next_eval = 0
+
+    def evaluate_now(self) -> dict[str, Any]:
+        """Evaluate the current policy and append the row to ``curve``."""
+        start = time.perf_counter()
+        row: dict[str, Any] = {"step": int(self.model.num_timesteps)}
+        row.update(evaluate(self.model, self.envs, self.seeds, self.gamma))
+        if self.eval_plan and can_plan(self.model):
+            with preserved_planner_state(self.model):
+                planned = evaluate(self.model, self.envs, self.seeds, self.gamma, plan=True)
+            row.update({f"{key}{PLAN_SUFFIX}": value for key, value in planned.items()})
+        self.eval_seconds += time.perf_counter() - start
+        self.curve.append(row)
+        return row
+
+    def _on_training_start(self) -> None:
+        if not self.envs:
+            self.envs = [self.make_env() for _ in range(self.n_episodes)]
+        self._next_eval = self.model.num_timesteps
+        self._evaluate_due()
+
+    def _evaluate_due(self) -> None:
+        if self.model.num_timesteps >= self._next_eval and self.model.num_timesteps < self.total_timesteps:
+            self.evaluate_now()
+            while self._next_eval <= self.model.num_timesteps:
+                self._next_eval += self.eval_freq
+
+    def _on_step(self) -> bool:
+        self._evaluate_due()
+        return True
+
+    def _on_training_end(self) -> None:
+        if not self.curve or self.curve[-1]["step"] != self.model.num_timesteps:
+            self.evaluate_now()
+        for env in self.envs:
+            env.close()
