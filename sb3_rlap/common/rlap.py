@@ -37,6 +37,11 @@ from sb3_rlap.common.wrappers import UnitLinearReward
 SelfRLAP = TypeVar("SelfRLAP", bound="RLAP")
 
 
+class NonFiniteLossError(RuntimeError, ValueError):
+    """A loss became NaN or inf; raised before the optimizer step. (A ``ValueError`` too, so that
+    rl-zoo3's tuning prunes such a trial instead of stopping the worker.)"""
+
+
 def _has_linear_reward(env: gym.Env) -> bool:
     while isinstance(env, gym.Wrapper):
         if isinstance(env, LinearReward):
@@ -414,7 +419,7 @@ class RLAP(DDPG):
     @staticmethod
     def _check_finite(name: str, loss: th.Tensor) -> None:
         if not th.isfinite(loss):
-            raise RuntimeError(
+            raise NonFiniteLossError(
                 f"RLAP {name} is {loss.item()}: training stopped before the optimizer step so the networks are not "
                 f"corrupted. Check the env for NaN/inf observations or rewards, or lower the learning rates."
             )
