@@ -12,14 +12,17 @@ from sb3_rlap.common.planners.base import (
     SingleObjectivePlanner,
 )
 from sb3_rlap.common.planners.pymoo_backend import PymooGAPlanner, PymooNSGA2Planner
+from sb3_rlap.common.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner
 
-PLANNER_BACKENDS = ("pymoo",)
+PLANNER_BACKENDS = ("pymoo", "torch")
 
 
 def make_mop_planner(backend: str, **kwargs) -> MultiObjectivePlanner:
     """NSGA-II planner of ``backend`` (see :class:`MultiObjectivePlanner` for ``kwargs``)."""
     if backend == "pymoo":
         return PymooNSGA2Planner(**kwargs)
+    if backend == "torch":
+        return TorchNSGA2Planner(**kwargs)
     raise ValueError(f"planner_backend must be one of {PLANNER_BACKENDS}, got {backend!r}")
 
 
@@ -29,6 +32,8 @@ def make_sop_planner(
     """Single-objective GA planner of ``backend``."""
     if backend == "pymoo":
         return PymooGAPlanner(action_dim, population_size, n_generations, objective_weights)
+    if backend == "torch":
+        return TorchGAPlanner(action_dim, population_size, n_generations, objective_weights)
     raise ValueError(f"planner_backend must be one of {PLANNER_BACKENDS}, got {backend!r}")
 
 

@@ -61,22 +61,37 @@ def _sampling(
 class PymooNSGA2Planner(MultiObjectivePlanner):
     """RLAP-MOP's planner on pymoo's ``NSGA2`` (see :class:`MultiObjectivePlanner`)."""
 
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
+    def _search_one(
+        self, index: int, state: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """One NSGA-II run for ``state`` ``(obs_dim,)``: final population ``(1, P, d)`` and ranks ``(1, P)``."""
         objectives = self.planning_objectives
 
         def planning_values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             return model.predict_rewards(states, actions)[:, objectives]
 
+        problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
+        sampling = _sampling(warm_start, index, self.population_size, self.action_dim, rng)
+        algorithm = NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+        result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
+        population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=state.device).unsqueeze(0)
+        rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=state.device).unsqueeze(0)
+        return population, rank
+
+    def search(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """Final populations ``(B, P, d)`` and their ranks ``(B, P)``, one NSGA-II run per state
+        (as :meth:`plan` runs them, without the final selection)."""
+        runs = [self._search_one(i, state, model, rng, warm_start) for i, state in enumerate(obs)]
+        return th.cat([population for population, _ in runs]), th.cat([rank for _, rank in runs])
+
+    def plan(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> PlanResult:
         actions, sizes = [], []
         for i, state in enumerate(obs):
-            problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
-            sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
-            algorithm = NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
-            result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
-            population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=obs.device).unsqueeze(0)
-            rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=obs.device).unsqueeze(0)
+            population, rank = self._search_one(i, state, model, rng, warm_start)
             with th.no_grad():
                 chosen, front_size = self.choose(state.unsqueeze(0), population, rank, model)
             actions.append(chosen[0].cpu().numpy())
