@@ -41,13 +41,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
-import numpy as np
 import torch as th
 import yaml
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-from sb3_rlap.common.hyperparams import HYPERPARAMS_DIR, algorithms
+from sb3_rlap.common.hyperparams import HYPERPARAMS_DIR, action_noise, algorithms
 from sb3_rlap.envs import UnitLinearReward, register_envs
 
 if TYPE_CHECKING:
@@ -152,11 +150,7 @@ def _with_action_noise(params: dict[str, Any], n_actions: int) -> dict[str, Any]
     """Replace ``noise_type``/``noise_std`` with the ``action_noise`` object (``None``: no noise)."""
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", 0.0)
     # Set explicitly, so that "no noise" overrides the YAML's noise instead of silently keeping it.
-    params["action_noise"] = None
-    if noise_type == "normal" and noise_std > 0:
-        params["action_noise"] = NormalActionNoise(np.zeros(n_actions), noise_std * np.ones(n_actions))
-    elif noise_type == "ornstein-uhlenbeck" and noise_std > 0:
-        params["action_noise"] = OrnsteinUhlenbeckActionNoise(np.zeros(n_actions), noise_std * np.ones(n_actions))
+    params["action_noise"] = action_noise(noise_type, noise_std, n_actions)
     return params
 
 

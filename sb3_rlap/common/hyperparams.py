@@ -14,7 +14,7 @@ import numpy as np
 import torch as th
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 HYPERPARAMS_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "hyperparams")
 
@@ -43,6 +43,21 @@ def _import(name: str) -> Any:
     return getattr(importlib.import_module(module), attr)
 
 
+def action_noise(noise_type: str | None, noise_std: float, action_dim: int) -> ActionNoise | None:
+    """rl-zoo3's ``noise_type``/``noise_std`` as an SB3 action-noise object (``None``: no noise).
+
+    :raises ValueError: for a noise type other than ``normal`` and ``ornstein-uhlenbeck``
+    """
+    if noise_type is None or noise_std <= 0:
+        return None
+    mean, sigma = np.zeros(action_dim), noise_std * np.ones(action_dim)
+    if noise_type == "normal":
+        return NormalActionNoise(mean, sigma)
+    if noise_type == "ornstein-uhlenbeck":
+        return OrnsteinUhlenbeckActionNoise(mean, sigma)
+    raise ValueError(f"unknown noise_type {noise_type!r}: use 'normal' or 'ornstein-uhlenbeck'")
+
+
 def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """Split an rl-zoo3 entry into the algorithm's keyword arguments and the rest.
 
@@ -56,12 +71,8 @@ def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str
         key: params.pop(key) for key in ("n_timesteps", "policy", "env_wrapper", "n_envs") if key in params
     }
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", 0.1)
-    if noise_type == "normal":
-        params["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
-    elif noise_type == "ornstein-uhlenbeck":
-        params["action_noise"] = OrnsteinUhlenbeckActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
-    elif noise_type is not None:
-        raise ValueError(f"unknown noise_type {noise_type!r}: use 'normal' or 'ornstein-uhlenbeck'")
+    if noise_type is not None:
+        params["action_noise"] = action_noise(noise_type, noise_std, action_dim)
     if isinstance(params.get("policy_kwargs"), str):
         params["policy_kwargs"] = eval(params["policy_kwargs"], {"th": th, "nn": th.nn, "np": np, "dict": dict})
     if "env_wrapper" in extra and isinstance(extra["env_wrapper"], str):

@@ -482,10 +482,15 @@ class RLAP(DDPG):
             if self.planning:
                 reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
 
-            # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12).
-            actor_loss = -self.critic.q1_forward(data.observations, self.actor(data.observations)).mean()
-            if planned is not None and self.current_msd_coef > 0:
-                msd = ((self.actor(planned[0]) - planned[1]) ** 2).sum(dim=1).mean()
+            # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12), with one
+            # actor forward pass over the minibatch and the planned states together.
+            imitate = planned is not None and self.current_msd_coef > 0
+            n_batch = len(data.observations)
+            actor_obs = th.cat([data.observations, planned[0]]) if imitate else data.observations  # type: ignore[index]
+            actor_actions = self.actor(actor_obs)
+            actor_loss = -self.critic.q1_forward(data.observations, actor_actions[:n_batch]).mean()
+            if imitate:
+                msd = ((actor_actions[n_batch:] - planned[1]) ** 2).sum(dim=1).mean()  # type: ignore[index]
                 actor_loss = actor_loss + self.current_msd_coef * msd
                 msd_losses.append(msd.item())
             self._check_finite("actor loss", actor_loss)
