@@ -224,8 +224,8 @@ class RLAP(DDPG):
         if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
             raise ValueError(
                 f"RLAP judges the dangerous region on a flat vector observation: the observation space must be a "
-                f"1-D gymnasium.spaces.Box, got {obs_space}. Flatten Dict observations (gymnasium's "
-                f"FlattenObservation) and use 'MlpPolicy'."
+                f"1-D gymnasium.spaces.Box, got {obs_space}. Flatten the observation into the state vector whose "
+                f"bounds end an episode (e.g. gymnasium's FlattenObservation) and use 'MlpPolicy'."
             )
         obs_dim = obs_space.shape[0]
         if self.reward_dim is None:
