@@ -214,13 +214,15 @@ def test_set_env_to_a_new_env_with_the_same_spaces():
 
 
 # ---------------------------------------------------------------------------------- determinism
+@pytest.mark.parametrize("backend", ["pymoo", "torch"])
 @pytest.mark.parametrize("algo", [RLAP_MOP, RLAP_SOP])
-def test_same_seed_same_actions_and_parameters(algo):
+def test_same_seed_same_actions_and_parameters(algo, backend):
     runs = []
     for _ in range(2):
-        model = algo("MlpPolicy", CARTPOLE, **tiny_kwargs(seed=3))
+        model = algo("MlpPolicy", CARTPOLE, **tiny_kwargs(seed=3, planner_backend=backend))
         model.learn(250)
         obs = np.array([[0.27, 0.1, 0.0, 0.0], [0.0, 0.0, 0.7, 0.0]], dtype=np.float32)
+        assert model.total_planned_steps > 0
         runs.append((model.predict(obs, deterministic=True, plan=True)[0], model.policy.state_dict()))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     for key, value in runs[0][1].items():
