@@ -5,7 +5,8 @@
 
 Prints the resident memory (RSS) after every ``--sample-every`` steps and the growth from the
 first sample to the last, plus every distinct warning raised during the run and how often. A
-bounded run has a flat memory series (the replay buffer is preallocated, the planned-pairs buffer
+bounded run has a flat memory series (the replay buffer is preallocated and full by the first
+sample, the planned-pairs buffer
 is a ring of ``H`` pairs, the ``rlap/*`` statistics are reset at every log dump) and no warning
 repeated per step.
 """
@@ -58,11 +59,14 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=4)
     parser.add_argument("--sample-every", type=int, default=10_000)
     parser.add_argument("--planner-backend", default="torch")
+    # numpy's zero-filled buffers become resident as they are written: a buffer larger than the first
+    # sample would show as growth while it fills, so the default fills it before the first sample.
+    parser.add_argument("--buffer-size", type=int, default=10_000)
     args = parser.parse_args()
     th.set_num_threads(1)
 
     kwargs, _ = model_kwargs(load_hyperparams("rlap_mop", ENV_ID), action_dim=1)
-    kwargs.update(buffer_size=args.steps, planner_backend=args.planner_backend)
+    kwargs.update(buffer_size=args.buffer_size, planner_backend=args.planner_backend)
     env = make_vec_env(ENV_ID, n_envs=args.n_envs, seed=0)
     model = RLAP_MOP("MlpPolicy", env, seed=0, **kwargs)
     # The logs go through SB3's logger as in any run (dumped every episode), without files.
