@@ -39,7 +39,7 @@ from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_rlap.common.planners import PlanningModel, make_mop_planner
 from sb3_rlap.common.planners.torch_backend import TorchNSGA2Planner
-from sb3_rlap.envs.cartpole import MOCartPoleEnv
+from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
 
 POPULATION, GENERATIONS = 50, 20
 BATCHES = (1, 4, 16)
@@ -52,18 +52,10 @@ def cartpole_problem(n_states: int = 256, seed: int = 0, device: str = "cpu") ->
     """A fitted cart-pole reward model (5 -> 50 -> 2, log rewards) and dangerous states to plan at,
     on ``device``."""
     env = MOCartPoleEnv()
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    scale = np.array([env.bound_theta, 1.0, env.bound_x, 1.0])
-    states = rng.uniform(-1.0, 1.0, size=(3000, 4)) * scale
-    actions = rng.uniform(-1.0, 1.0, size=(3000, 1)).astype(np.float32)
-    rewards = []
-    for state, action in zip(states, actions):
-        env.state = state.copy()
-        rewards.append(env.step(action)[1])
+    states, actions, rewards = random_transitions(3000, seed=seed)
     obs = th.as_tensor(states, dtype=th.float32)
     inputs = th.cat([obs, th.as_tensor(actions)], dim=1)
-    targets = th.log(th.as_tensor(np.array(rewards)).clamp_min(1e-8))
+    targets = th.log(th.as_tensor(rewards).clamp_min(1e-8))
     th.manual_seed(seed)
     reward_net = th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 2))
     critic = th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 1))

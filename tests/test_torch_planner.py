@@ -32,7 +32,7 @@ from sb3_rlap.common.planners import (
 from sb3_rlap.common.planners.base import WARM_START_FRACTION, WARM_START_NOISE
 from sb3_rlap.common.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
 from sb3_rlap.common.selection import SELECTION_RULES
-from sb3_rlap.envs.cartpole import MOCartPoleEnv
+from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
 
 th.set_num_threads(1)
 
@@ -186,18 +186,10 @@ def cartpole_reward_model():
     """A small MLP fitted to log rewards of MOCartPoleEnv transitions (random states and actions) and
     four dangerous states where its two objectives conflict (sizeable Pareto sets on a grid)."""
     env = MOCartPoleEnv()
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    scale = np.array([env.bound_theta, 1.0, env.bound_x, 1.0])
-    states = rng.uniform(-1.0, 1.0, size=(2000, 4)) * scale
-    actions = rng.uniform(-1.0, 1.0, size=(2000, 1)).astype(np.float32)
-    rewards = []
-    for state, action in zip(states, actions):
-        env.state = state.copy()
-        rewards.append(env.step(action)[1])
+    states, actions, rewards = random_transitions(2000, seed=0)
     obs = th.as_tensor(states, dtype=th.float32)
     inputs = th.cat([obs, th.as_tensor(actions)], dim=1)
-    targets = th.log(th.as_tensor(np.array(rewards)).clamp_min(1e-8))
+    targets = th.log(th.as_tensor(rewards).clamp_min(1e-8))
     th.manual_seed(0)
     net = th.nn.Sequential(th.nn.Linear(5, 32), th.nn.Tanh(), th.nn.Linear(32, 32), th.nn.Tanh(), th.nn.Linear(32, 2))
     optimizer = th.optim.Adam(net.parameters(), lr=1e-2)

@@ -153,6 +153,24 @@ class MOCartPoleEnv(gym.Env):
         return _draw_cartpole(self.state, self.bound_x, self.pole_half_length)
 
 
+def random_transitions(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` one-step transitions of the default cart-pole from states uniform in the bounds
+    (velocities in +-1) under uniform random actions: data to fit or probe a reward model.
+
+    :return: states ``(n, 4)``, actions ``(n, 1)`` (float32) and reward vectors ``(n, 2)``
+    """
+    env = MOCartPoleEnv()
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    states = rng.uniform(-1.0, 1.0, size=(n, 4)) * np.array([env.bound_theta, 1.0, env.bound_x, 1.0])
+    actions = rng.uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
+    rewards = []
+    for state, action in zip(states, actions):
+        env.state = state.copy()
+        rewards.append(env.step(action)[1])
+    return states, actions, np.array(rewards)
+
+
 def _draw_cartpole(
     state: np.ndarray, bound_x: float, half_length: float, width: int = 400, height: int = 200
 ) -> np.ndarray:
