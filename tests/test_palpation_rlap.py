@@ -10,6 +10,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 import sb3_rlap.common.planners.pymoo_backend as pymoo_backend
 from sb3_rlap import RLAP_MOP
+from tests.conftest import tiny_kwargs
 
 PALPATION = "sb3_rlap/Palpation-v0"
 PLANNING_OBJECTIVES = [0, 1, 2]  # rF, rn, r_alpha; ra (index 3) only enters the critic's reward
@@ -51,16 +52,12 @@ def trained():
         model = RLAP_MOP(
             "MlpPolicy",
             gym.make(PALPATION),
-            learning_starts=50,
-            batch_size=32,
-            buffer_size=1000,
-            population_size=8,
-            n_generations=3,
-            planned_batch_size=16,
-            planning_objectives=PLANNING_OBJECTIVES,
-            action_noise=NormalActionNoise(np.zeros(7), 0.1 * np.ones(7)),
-            policy_kwargs=dict(net_arch=[16]),
-            seed=0,
+            **tiny_kwargs(
+                buffer_size=1000,
+                msd_coef_growth=1e-3,
+                planning_objectives=PLANNING_OBJECTIVES,
+                action_noise=NormalActionNoise(np.zeros(7), 0.1 * np.ones(7)),
+            ),
         )
         holder["model"] = model
         holder["initial_actor"] = actor_params(model).clone()
