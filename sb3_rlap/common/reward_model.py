@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch as th
+import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.policies import BaseModel
 from stable_baselines3.common.preprocessing import get_action_dim
@@ -11,7 +13,9 @@ from torch import nn
 
 #: Rewards at or below this are fitted as this under the ``log`` transform.
 LOG_FLOOR = 1e-8
-REWARD_TRANSFORMS = ("none", "log")
+#: ``none``: MSE on r (the paper's); ``log``: MSE on log r; ``sigmoid``: a sigmoid head fitted by logistic
+#: regression (binary cross-entropy with r as the soft label), for rewards in [0, 1].
+REWARD_TRANSFORMS = ("none", "log", "sigmoid")
 
 
 def validate_reward_transform(reward_transform: str) -> str:
@@ -20,8 +24,21 @@ def validate_reward_transform(reward_transform: str) -> str:
     return reward_transform
 
 
+def check_reward_range(reward_transform: str, rewards: th.Tensor | np.ndarray, where: str) -> None:
+    """Raise if ``reward_transform`` cannot fit ``rewards`` (``sigmoid`` needs them in [0, 1])."""
+    if reward_transform != "sigmoid":
+        return
+    low, high = float(rewards.min()), float(rewards.max())
+    if low < 0 or high > 1:
+        raise ValueError(
+            f"reward_transform='sigmoid' fits each reward as a probability, so rewards must lie in [0, 1], but {where} "
+            f"spans [{low:g}, {high:g}]: use reward_transform='log' (rewards > 0) or 'none', or rescale the rewards "
+            "into [0, 1]"
+        )
+
+
 def transform_rewards(rewards: th.Tensor, reward_transform: str) -> th.Tensor:
-    """Targets of the regression: the raw rewards or ``log(max(r, LOG_FLOOR))``.
+    """Targets of the regression: ``log(max(r, LOG_FLOOR))`` for ``log``, else the raw rewards.
 
     A monotone transform leaves every Pareto set and argmax unchanged, but fitting ``log r``
     keeps the model informative near the bounds, where rewards like ``exp(-8)`` would be fitted
@@ -33,8 +50,24 @@ def transform_rewards(rewards: th.Tensor, reward_transform: str) -> th.Tensor:
 
 
 def untransform_rewards(values: th.Tensor, reward_transform: str) -> th.Tensor:
-    """Inverse of :func:`transform_rewards`: back to reward space."""
-    return th.exp(values) if reward_transform == "log" else values
+    """The model's outputs in reward space (inverse of :func:`transform_rewards`, or the sigmoid head)."""
+    if reward_transform == "log":
+        return th.exp(values)
+    if reward_transform == "sigmoid":
+        return th.sigmoid(values)
+    return values
+
+
+def reward_model_loss(outputs: th.Tensor, targets: th.Tensor, reward_transform: str) -> th.Tensor:
+    """The regression loss of the model's raw ``outputs`` against :func:`transform_rewards` ``targets``.
+
+    MSE, except for ``sigmoid``: outputs are logits and the loss is the cross-entropy with the rewards as soft
+    labels, whose minimum is at ``sigmoid(output) = r``; the planner then compares the logits, which are
+    monotone in the predicted reward.
+    """
+    if reward_transform == "sigmoid":
+        return F.binary_cross_entropy_with_logits(outputs, targets)
+    return F.mse_loss(outputs, targets)
 
 
 class RewardModel(BaseModel):

@@ -31,7 +31,13 @@ from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer
 from sb3_rlap.common.danger_region import DangerRegion, validate_state_bounds
 from sb3_rlap.common.planners import PLANNER_BACKENDS, MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.common.policies import MlpPolicy, RLAPPolicy
-from sb3_rlap.common.reward_model import transform_rewards, untransform_rewards, validate_reward_transform
+from sb3_rlap.common.reward_model import (
+    check_reward_range,
+    reward_model_loss,
+    transform_rewards,
+    untransform_rewards,
+    validate_reward_transform,
+)
 from sb3_rlap.common.wrappers import UnitLinearReward
 
 SelfRLAP = TypeVar("SelfRLAP", bound="RLAP")
@@ -86,7 +92,8 @@ class RLAP(DDPG):
     :param planned_batch_size: ``H``, the number of newest planned pairs in the MSD term
     :param planner_backend: one of ``PLANNER_BACKENDS`` (``"pymoo"``, the default)
     :param reward_transform: what the reward model is fitted to: ``"log"`` (log r, our default,
-        see ``sb3_rlap.common.reward_model``) or ``"none"`` (raw r, the paper's)
+        see ``sb3_rlap.common.reward_model``), ``"none"`` (raw r, the paper's) or ``"sigmoid"`` (a
+        sigmoid head fitted by logistic regression, rewards in [0, 1])
     :param reward_learning_rate: the reward model's learning rate (paper: Adam's default 1e-3)
     :param warm_start: seed part of the planner's initial population with the actor's action
         (off by default, as in the paper)
@@ -228,8 +235,11 @@ class RLAP(DDPG):
                 f"bounds end an episode (e.g. gymnasium's FlattenObservation) and use 'MlpPolicy'."
             )
         obs_dim = obs_space.shape[0]
+        reward_space = self._resolve_from_env("reward_space")
+        if self.planning and isinstance(reward_space, spaces.Box):
+            bounds = np.concatenate([reward_space.low, reward_space.high])
+            check_reward_range(self.reward_transform, bounds, "the env's reward_space")
         if self.reward_dim is None:
-            reward_space = self._resolve_from_env("reward_space")
             if reward_space is None and not self.planning:
                 reward_space = spaces.Box(0, 1, shape=(1,))  # no reward model is trained without planning
             if reward_space is None:
@@ -443,7 +453,11 @@ class RLAP(DDPG):
             self.nonfinite_reward_rows += n_bad
             if n_bad == len(finite):
                 return float("nan")
-        loss = F.mse_loss(self.reward_model(data.observations[finite], data.actions[finite]), targets[finite])
+        targets = targets[finite]
+        check_reward_range(self.reward_transform, targets, f"info[{self.reward_key!r}]")
+        loss = reward_model_loss(
+            self.reward_model(data.observations[finite], data.actions[finite]), targets, self.reward_transform
+        )
         self._check_finite("reward-model loss", loss)
         self.reward_model.optimizer.zero_grad()
         loss.backward()
