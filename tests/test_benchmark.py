@@ -18,6 +18,7 @@ from sb3_rlap import RLAP_MOP
 from sb3_rlap.benchmark import main
 from sb3_rlap.benchmark.evaluation import evaluate, max_discounted_return, preserved_planner_state
 from sb3_rlap.benchmark.report import build_summary, render_table
+from sb3_rlap.benchmark.runner import code_digest
 from sb3_rlap.benchmark.settings import parse_set, resolve_hyperparams
 from sb3_rlap.benchmark.stats import compare, mark, mean_std, welch
 
@@ -185,3 +186,10 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert "0 run(s) finished, 4 skipped" in capsys.readouterr().out
     assert {name: os.path.getmtime(out / "runs" / name) for name in os.listdir(out / "runs")} == mtimes
     assert main([*argv, "--timesteps", "400"]) == 2
+
+    # A run written by other code is reused, and the user is told which one and how to rerun it.
+    record = json.loads((out / "runs" / "ddpg_seed1.json").read_text())
+    assert record["code"] == code_digest()
+    (out / "runs" / "ddpg_seed1.json").write_text(json.dumps({**record, "code": "0123456789ab"}))
+    with pytest.warns(UserWarning, match=r"1 finished run\(s\) .* other sb3_rlap code .*: ddpg_seed1\. .*delete"):
+        assert main(argv) == 0

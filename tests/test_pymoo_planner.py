@@ -18,7 +18,7 @@ def two_parabolas(obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
 
 
 MODEL = PlanningModel(
-    predict_rewards=two_parabolas, to_rewards=lambda values: values, q_value=lambda obs, actions: -actions[:, 0] ** 2
+    predict_rewards=two_parabolas, to_rewards=lambda values: values, q_value=lambda obs, actions: -(actions[:, 0] ** 2)
 )
 
 
@@ -88,9 +88,14 @@ def test_warm_start_seeds_the_initial_population():
     assert abs(result.actions[0, 0] - A) < 1e-6
 
 
-@pytest.mark.parametrize(("kwargs", "message"), [({"population_size": 3}, "population_size"),
-                                                 ({"n_candidates": 41}, "n_candidates"),
-                                                 ({"selection": "best"}, "selection")])
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"population_size": 3}, "population_size"),
+        ({"n_candidates": 41}, "n_candidates"),
+        ({"selection": "best"}, "selection"),
+    ],
+)
 def test_bad_planner_arguments_are_rejected(kwargs, message):
     with pytest.raises(ValueError, match=message):
         mop(**kwargs)

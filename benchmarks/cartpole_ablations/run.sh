@@ -11,6 +11,7 @@ prefix=${PREFIX:-}
 variants=(
   "default:"
   "reward_raw:--set reward_transform=none"
+  "reward_sigmoid:--set reward_transform=sigmoid"
   "lambda_off:--set msd_coef=0"
   "lambda_constant:--set msd_coef_growth=0"
   "lambda_decay:--set msd_coef_growth=-0.01"

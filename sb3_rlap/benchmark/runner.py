@@ -9,11 +9,13 @@ and the others carry on; it has no ``.json``, so the next invocation retries it.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import os
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -25,6 +27,21 @@ import torch as th
 from tqdm.auto import tqdm
 
 RUNS_DIR = "runs"
+PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def code_digest() -> str:
+    """A short hash of the package's code and YAML, stored in every run: results are reproducible by the code
+    that made them, so a resumed benchmark can say which finished runs another version of the code wrote."""
+    digest = hashlib.sha256()
+    for root, _, files in sorted(os.walk(PACKAGE_DIR)):
+        for name in sorted(files):
+            if name.endswith((".py", ".yml")):
+                path = os.path.join(root, name)
+                digest.update(os.path.relpath(path, PACKAGE_DIR).encode())
+                with open(path, "rb") as file:
+                    digest.update(file.read())
+    return digest.hexdigest()[:12]
 
 
 @dataclass(frozen=True)
@@ -132,7 +149,12 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     model.learn(spec.timesteps, callback=callback)
     env.close()
     wall = time.perf_counter() - start
-    train_stats: dict[str, Any] = {"num_timesteps": int(model.num_timesteps)}
+    train_stats: dict[str, Any] = {
+        "num_timesteps": int(model.num_timesteps),
+        "episodes": int(model._episode_num),
+        # SB3's Monitor record of the last (up to) 100 training episodes, exploration and planning included.
+        "last_episodes_mean_length": float(np.mean([info["l"] for info in model.ep_info_buffer or [{"l": np.nan}]])),
+    }
     if getattr(model, "planning", False):
         train_stats.update(
             planned_steps=int(model.total_planned_steps),
@@ -143,6 +165,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     return {
         "config": spec.config(),
         "version": sb3_rlap.__version__,
+        "code": code_digest(),
         "curve": callback.curve,
         "final": dict(callback.curve[-1]),
         "wall_seconds": wall,
@@ -214,7 +237,8 @@ def run_all(specs: list[RunSpec], jobs: int, progress: bool = True) -> Outcome:
     :raises ValueError: before running anything, if a stored run has other settings
     """
     outcome = Outcome()
-    todo = []
+    todo, stale = [], []
+    code = code_digest()
     for spec in specs:
         record = load_finished(spec)
         if record is None:
@@ -222,6 +246,16 @@ def run_all(specs: list[RunSpec], jobs: int, progress: bool = True) -> Outcome:
         else:
             outcome.records[spec.name] = record
             outcome.skipped.append(spec.name)
+            if record.get("code") != code:
+                stale.append(spec.name)
+    if stale:
+        warnings.warn(
+            f"{len(stale)} finished run(s) in {os.path.dirname(specs[0].result_path)} were written by other sb3_rlap "
+            f"code than this one (code {code}): {', '.join(stale)}. They are reused as they are; delete their .json "
+            "files to rerun them with this code.",
+            UserWarning,
+            stacklevel=2,
+        )
     bar = tqdm(total=len(specs), initial=len(outcome.skipped), desc="runs", unit="run", disable=not progress)
 
     def collect(spec: RunSpec, result: dict[str, Any]) -> None:
