@@ -83,7 +83,7 @@ def linear_reward(env: gym.Env) -> gym.Env:
 # ------------------------------------------------------------------------------ Optuna search spaces
 def _sample_ddpg_space(trial: optuna.Trial) -> dict[str, Any]:
     """rl-zoo3's DDPG/TD3 space (same names and ranges), the paper's net and optimiser, and the actor's lr."""
-    params = {
+    params: dict[str, Any] = {
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.0001, 0.03, log=True),
         "batch_size_pow": trial.suggest_int("batch_size_pow", 2, 11),
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 0.002, log=True),
@@ -242,7 +242,7 @@ def default_config_file(algo: str, env_id: str) -> str | None:
 
 def _patch_default_config(manager_cls: type) -> None:
     """Make ``manager_cls.__init__`` default ``config`` to :func:`default_config_file` (idempotent)."""
-    original = manager_cls.__init__
+    original = getattr(manager_cls, "__init__")  # noqa: B009  (mypy refuses __init__ read off a class object)
     if getattr(original, "_sb3_rlap_default_config", False):
         return
     signature = inspect.signature(original)
@@ -257,7 +257,7 @@ def _patch_default_config(manager_cls: type) -> None:
         original(*bound.args, **bound.kwargs)
 
     __init__._sb3_rlap_default_config = True  # type: ignore[attr-defined]
-    manager_cls.__init__ = __init__
+    setattr(manager_cls, "__init__", __init__)  # noqa: B010  (as above)
 
 
 def _update_everywhere(name: str, canonical: dict[str, Any], entries: dict[str, Any]) -> None:

@@ -110,7 +110,8 @@ def _timesteps(requested: int | None, hyperparams: dict[str, dict[str, Any]]) ->
     budgets = {algo: params.get("n_timesteps") for algo, params in hyperparams.items()}
     if None in budgets.values() or len(set(budgets.values())) != 1:
         raise ValueError(f"the hyperparameters give n_timesteps {budgets}: pass --timesteps")
-    return int(next(iter(budgets.values())))
+    (budget,) = set(budgets.values())
+    return int(budget)  # type: ignore[arg-type]  # not None: checked above
 
 
 def _max_er(env_id: str, given: float | None) -> float | None:

@@ -92,15 +92,17 @@ def evaluate(
     objectives: np.ndarray | None = None
     active = np.ones(n, dtype=bool)
     extra = {"plan": True} if plan else {}
+    predict: Callable[..., tuple[np.ndarray, Any]] = model.predict  # RLAP's also takes plan=
     while active.any():
         rows = np.flatnonzero(active)
-        actions, _ = model.predict(np.stack([observations[i] for i in rows]), deterministic=True, **extra)
+        actions, _ = predict(np.stack([observations[i] for i in rows]), deterministic=True, **extra)
         for action, i in zip(actions, rows, strict=True):
             obs, reward, terminated, truncated, info = envs[i].step(action)
             vector = np.atleast_1d(np.asarray(info.get("vector_reward", reward), dtype=float))
             if objectives is None:
                 objectives = np.zeros((n, vector.size))
-            scalar = float(np.sum(reward))  # an unscalarised MO env: unit weights, as the critic's reward
+            # An unscalarised MO env: unit weights, as the critic's reward.
+            scalar = float(np.sum(np.asarray(reward, dtype=float)))
             discounted[i] += gamma ** lengths[i] * scalar
             undiscounted[i] += scalar
             objectives[i] += vector

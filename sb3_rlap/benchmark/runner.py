@@ -124,11 +124,12 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     import sb3_rlap
     from sb3_rlap.benchmark.evaluation import BenchmarkEvalCallback
     from sb3_rlap.common.hyperparams import algorithms, model_kwargs
+    from sb3_rlap.common.rlap import RLAP
 
     start = time.perf_counter()
     make_env = make_env_factory(spec.env_id, None)
     probe = make_env()
-    action_dim = int(np.prod(probe.action_space.shape))
+    action_dim = int(np.prod(probe.action_space.shape or ()))
     probe.close()
     kwargs, extra = model_kwargs(spec.hyperparams, action_dim)
     make_env = make_env_factory(spec.env_id, extra.get("env_wrapper"))
@@ -155,7 +156,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         # SB3's Monitor record of the last (up to) 100 training episodes, exploration and planning included.
         "last_episodes_mean_length": float(np.mean([info["l"] for info in model.ep_info_buffer or [{"l": np.nan}]])),
     }
-    if getattr(model, "planning", False):
+    if isinstance(model, RLAP) and model.planning:
         train_stats.update(
             planned_steps=int(model.total_planned_steps),
             planned_fraction=model.total_planned_steps / max(model.num_timesteps, 1),
