@@ -1,11 +1,23 @@
 #!/usr/bin/env bash
-# The committed benchmark runs (issue: reproduce the paper's comparisons), in the order they were run.
-# benchmarks/cartpole_paper was run with the default pymoo planner:
-#   sb3-rlap benchmark --env sb3_rlap/MOCartPole-v0 --seeds 10 --jobs 2 --out benchmarks/cartpole_paper
-# The others use the torch planner backend (the same NSGA-II, validated against pymoo in
-# tests/test_torch_planner.py) so that they fit this 2-core machine's time.
+# Every committed benchmark run (issue: reproduce the paper's comparisons), in the order they were run:
+#   bash benchmarks/run_all.sh
+# The cart-pole at the paper's settings uses the default pymoo planner; the other runs use the torch
+# planner backend (the same NSGA-II, validated against pymoo in tests/test_torch_planner.py) so that
+# everything fits this 2-core machine's time (about 100 minutes).
 set -euo pipefail
-bench() { python -m sb3_rlap.benchmark --seeds 10 --jobs 2 --set planner_backend=torch "$@"; }
-bench --env sb3_rlap/MOCartPole-v0 --critic-lr 2.5e-5 --out benchmarks/cartpole_critic_lr_2.5e-5
-bench --env sb3_rlap/MOCartPole-v0 --actor-lr 1e-4 --out benchmarks/cartpole_actor_lr_1e-4
-bench --env sb3_rlap/Palpation-v0 --out benchmarks/palpation
+bench() { python -m sb3_rlap.benchmark --seeds 10 --jobs 2 "$@"; }
+bench --set planner_backend=torch --env sb3_rlap/MOCartPole-v0 --critic-lr 2.5e-5 --out benchmarks/cartpole_critic_lr_2.5e-5
+bench --set planner_backend=torch --env sb3_rlap/MOCartPole-v0 --actor-lr 1e-4 --out benchmarks/cartpole_actor_lr_1e-4
+bench --set planner_backend=torch --env sb3_rlap/Palpation-v0 --out benchmarks/palpation
+bench --env sb3_rlap/MOCartPole-v0 --out benchmarks/cartpole_paper
+# RLAP-MOP ablations (benchmarks/cartpole_ablations/summary.md): 10 seeds for the reward-model target,
+# the lambda schedule, H, the danger fraction and the warm start; 5 for the rest.
+ablate=benchmarks/cartpole_ablations/run.sh
+ONLY="default reward_raw reward_sigmoid lambda_off lambda_constant lambda_decay H_16 danger_0.9 warm_start" bash $ablate 10
+ONLY="generations_5 candidates_1 candidates_20 H_256 danger_0.6 select_q select_primary select_aggregate select_knee" \
+  bash $ablate 5
+PREFIX=actor_lr_1e-4/ ONLY="default reward_raw reward_sigmoid lambda_off lambda_constant H_16 danger_0.9 warm_start" \
+  bash $ablate 10 --actor-lr 1e-4
+bench --algos rlap_mop --set planner_backend=torch --set planned_batch_size=16 --env sb3_rlap/Palpation-v0 \
+  --out benchmarks/palpation_ablations/H_16
+python benchmarks/cartpole_ablations/summarize.py
