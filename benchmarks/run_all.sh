@@ -3,7 +3,7 @@
 #   bash benchmarks/run_all.sh
 # The cart-pole at the paper's settings uses the default pymoo planner; the other runs use the torch
 # planner backend (the same NSGA-II, validated against pymoo in tests/test_torch_planner.py) so that
-# everything fits this 2-core machine's time (about 100 minutes).
+# everything fits this 2-core machine's time (about 110 minutes).
 set -euo pipefail
 bench() { python -m sb3_rlap.benchmark --seeds 10 --jobs 2 "$@"; }
 bench --set planner_backend=torch --env sb3_rlap/MOCartPole-v0 --critic-lr 2.5e-5 --out benchmarks/cartpole_critic_lr_2.5e-5
@@ -21,3 +21,6 @@ PREFIX=actor_lr_1e-4/ ONLY="default reward_raw reward_sigmoid lambda_off lambda_
 bench --algos rlap_mop --set planner_backend=torch --set planned_batch_size=16 --env sb3_rlap/Palpation-v0 \
   --out benchmarks/palpation_ablations/H_16
 python benchmarks/cartpole_ablations/summarize.py
+# Palpation with observations scaled by the task's bounds (README: why palpation's SR is 0).
+bench --set planner_backend=torch --env sb3_rlap/Palpation-v0 \
+  --set env_wrapper=sb3_rlap.common.wrappers.BoundsScaledObservation --out benchmarks/palpation_scaled_obs
