@@ -38,7 +38,6 @@ import torch as th
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_rlap.common.planners import PlanningModel, make_mop_planner
-from sb3_rlap.common.planners.torch_backend import TorchNSGA2Planner
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
 
 POPULATION, GENERATIONS = 50, 20
@@ -79,12 +78,12 @@ def cartpole_problem(n_states: int = 256, seed: int = 0, device: str = "cpu") ->
     return PlanningModel(predict_rewards, th.exp, q_value), dangerous[:n_states].to(device)
 
 
-def planner(backend: str):
+def planner(backend: str, n_generations: int = GENERATIONS):
     return make_mop_planner(
         backend,
         action_dim=1,
         population_size=POPULATION,
-        n_generations=GENERATIONS,
+        n_generations=n_generations,
         planning_objectives=[0, 1],
         primary_objective=0,
         n_candidates=5,
@@ -165,16 +164,7 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
     quiet = PlanningModel(predict, model.to_rewards, model.q_value)
     counts = []
     for n_gen in (3, 4):
-        search = TorchNSGA2Planner(
-            action_dim=1,
-            population_size=POPULATION,
-            n_generations=n_gen,
-            planning_objectives=[0, 1],
-            primary_objective=0,
-            n_candidates=5,
-            selection="q_then_primary",
-            objective_weights=np.ones(2),
-        )
+        search = planner("torch", n_gen)
         counter.counts.clear()
         with counter:
             search.search(obs, quiet, np.random.default_rng(0))
