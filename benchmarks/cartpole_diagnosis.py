@@ -21,11 +21,11 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_rlap.benchmark.runner import make_env_factory
-from sb3_rlap.benchmark.settings import resolve_hyperparams
 from sb3_rlap.common.danger_region import DangerRegion
-from sb3_rlap.common.hyperparams import algorithms, model_kwargs
 from sb3_rlap.envs.cartpole import MOCartPoleEnv
+from sb3_rlap.experiments.benchmark.runner import make_env_factory
+from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
+from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
 

@@ -37,8 +37,8 @@ import numpy as np
 import torch as th
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from sb3_rlap.common.planners import PlanningModel, make_mop_planner
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
+from sb3_rlap.planners import PlanningModel, make_mop_planner
 
 POPULATION, GENERATIONS = 50, 20
 BATCHES = (1, 4, 16)

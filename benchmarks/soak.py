@@ -25,7 +25,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 from sb3_rlap import RLAP_MOP
-from sb3_rlap.common.hyperparams import load_hyperparams, model_kwargs
+from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
 

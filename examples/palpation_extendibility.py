@@ -45,9 +45,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import sb3_rlap  # noqa: F401  (registers the envs)
 from sb3_rlap import RLAP_MOP
-from sb3_rlap.common.hyperparams import load_hyperparams, model_kwargs
-from sb3_rlap.common.planners import PLANNER_BACKENDS
 from sb3_rlap.envs.palpation import MOPalpationEnv
+from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
+from sb3_rlap.planners import PLANNER_BACKENDS
 
 ENV_ID = "sb3_rlap/Palpation-v0"
 TRAIN_D_BEGIN_MM = 15.0

@@ -20,8 +20,8 @@ import gymnasium as gym
 import torch as th
 
 import sb3_rlap
-from sb3_rlap.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
-from sb3_rlap.common.hyperparams import algorithms, load_hyperparams, model_kwargs
+from sb3_rlap.experiments.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
+from sb3_rlap.experiments.hyperparams import algorithms, load_hyperparams, model_kwargs
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
 

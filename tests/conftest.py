@@ -30,6 +30,17 @@ def tiny_kwargs(**overrides):
     return kwargs
 
 
+#: The arguments of tiny_kwargs that only RLAP takes.
+RLAP_ONLY = ("population_size", "n_generations", "planned_batch_size", "msd_coef_growth")
+
+
+def tiny_base_kwargs(**overrides):
+    """tiny_kwargs for an SB3 base algorithm (no planner arguments)."""
+    kwargs = {key: value for key, value in tiny_kwargs().items() if key not in RLAP_ONLY}
+    kwargs.update(overrides)
+    return kwargs
+
+
 @pytest.fixture
 def tiny():
     return tiny_kwargs

@@ -15,12 +15,12 @@ from scipy import stats as scipy_stats
 
 import sb3_rlap
 from sb3_rlap import RLAP_MOP
-from sb3_rlap.benchmark import main
-from sb3_rlap.benchmark.evaluation import evaluate, max_discounted_return, preserved_planner_state
-from sb3_rlap.benchmark.report import build_summary, render_table
-from sb3_rlap.benchmark.runner import code_digest
-from sb3_rlap.benchmark.settings import parse_set, resolve_hyperparams
-from sb3_rlap.benchmark.stats import compare, mark, mean_std, welch
+from sb3_rlap.experiments.benchmark import main
+from sb3_rlap.experiments.benchmark.evaluation import evaluate, max_discounted_return
+from sb3_rlap.experiments.benchmark.report import build_summary, render_table
+from sb3_rlap.experiments.benchmark.runner import code_digest
+from sb3_rlap.experiments.benchmark.settings import parse_set, resolve_hyperparams
+from sb3_rlap.experiments.benchmark.stats import compare, mark, mean_std, welch
 
 ENV = "sb3_rlap/MOCartPole-v0"
 CHEAP_PLANNER = ["--set", "n_generations=3", "--set", "population_size=8"]
@@ -120,11 +120,11 @@ def test_max_er_and_evaluation_leave_training_alone() -> None:
     model = RLAP_MOP("MlpPolicy", env, seed=0, population_size=8, n_generations=2, n_candidates=2, device="cpu")
     envs, seeds = [gym.make(ENV) for _ in range(2)], [10_000, 10_001]
     rng_state = model.planner_rng.bit_generator.state
-    with preserved_planner_state(model):
-        planned = evaluate(model, envs, seeds, plan=True)
-        assert model.planner_rng.bit_generator.state != rng_state  # the falling pole was planned for
+    inference_state = model.inference_planner_rng.bit_generator.state
+    planned = evaluate(model, envs, seeds, plan=True)
+    assert model.inference_planner_rng.bit_generator.state != inference_state  # the falling pole was planned for
     assert model.total_planned_steps == 0 and len(model.planned_pairs) == 0
-    assert model.planner_rng.bit_generator.state == rng_state
+    assert model.planner_rng.bit_generator.state == rng_state  # training's stream is untouched
     bare, again = evaluate(model, envs, seeds), evaluate(model, envs, seeds)
     assert bare == again  # the same start states, a deterministic policy
     assert set(bare) == {"ER", "SR", "return", "length", "return_obj0", "return_obj1"} == set(planned)

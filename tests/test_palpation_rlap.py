@@ -8,7 +8,7 @@ import pytest
 import torch as th
 from stable_baselines3.common.noise import NormalActionNoise
 
-import sb3_rlap.common.planners.pymoo_backend as pymoo_backend
+import sb3_rlap.planners.pymoo_backend as pymoo_backend
 from sb3_rlap import RLAP_MOP
 from tests.conftest import tiny_kwargs
 

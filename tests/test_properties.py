@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sb3_rlap.common.danger_region import DangerRegion
-from sb3_rlap.common.selection import SELECTION_RULES, select_candidates
+from sb3_rlap.planners.selection import SELECTION_RULES, select_candidates
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 

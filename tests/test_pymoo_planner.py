@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from sb3_rlap.common.planners import PlanningModel, make_mop_planner, make_sop_planner
+from sb3_rlap.planners import PlanningModel, make_mop_planner, make_sop_planner
 
 A, B = -0.3, 0.5
 

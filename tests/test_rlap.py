@@ -9,13 +9,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
+from stable_baselines3.td3.policies import TD3Policy
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_rlap import RLAP_MOP, RLAP_SOP, DDPGBaseline
 from sb3_rlap.common.policies import RLAPPolicy
-from tests.conftest import CARTPOLE, tiny_kwargs
+from sb3_rlap.rlap import RLAP
+from tests.conftest import CARTPOLE, tiny_base_kwargs, tiny_kwargs
 
 ALGOS = [RLAP_MOP, RLAP_SOP]
 
@@ -158,15 +161,15 @@ def test_mo_gymnasium_env_is_wrapped_in_linear_reward(capsys):
     assert model.replay_buffer.vector_rewards[:100].max() > 0
 
 
-def test_ddpg_baseline_has_no_planner_and_no_reward_model_updates():
-    model = DDPGBaseline("MlpPolicy", CARTPOLE, **tiny_kwargs(actor_learning_rate=1e-4))
-    before = [p.clone() for p in model.policy.reward_model.parameters()]
+def test_ddpg_baseline_is_sb3_ddpg_with_an_actor_learning_rate():
+    model = DDPGBaseline("MlpPolicy", CARTPOLE, **tiny_base_kwargs(actor_learning_rate=1e-4))
     model.learn(300)
-    assert model.planner is None and model.total_planned_steps == 0
-    assert all(th.equal(a, b) for a, b in zip(before, model.policy.reward_model.parameters()))
+    assert type(model.policy) is TD3Policy and not hasattr(model.policy, "reward_model")
+    assert not isinstance(model, RLAP) and type(model.replay_buffer) is ReplayBuffer
     assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)
+    assert model.critic.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
     # Works on an env with no reward vector and no bounds, like SB3's DDPG.
-    DDPGBaseline("MlpPolicy", "Pendulum-v1", **tiny_kwargs()).learn(60)
+    DDPGBaseline("MlpPolicy", "Pendulum-v1", **tiny_base_kwargs()).learn(60)
 
 
 # --------------------------------------------------------------------------------- bad input

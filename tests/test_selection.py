@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch as th
 
-from sb3_rlap.common.selection import SELECTION_RULES, select_candidates, validate_selection
+from sb3_rlap.planners.selection import SELECTION_RULES, select_candidates, validate_selection
 
 # Five candidates, two planning objectives (both also the reward), primary = objective 0.
 REWARDS = th.tensor([[[0.9, 0.1], [0.7, 0.6], [0.5, 0.8], [0.1, 0.95], [0.2, 0.2]]])

@@ -23,16 +23,16 @@ from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_dis
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from scipy.stats import ks_2samp
 
-from sb3_rlap.common.planners import (
+from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
+from sb3_rlap.planners import (
     PLANNER_BACKENDS,
     PlanningModel,
     make_mop_planner,
     make_sop_planner,
 )
-from sb3_rlap.common.planners.base import WARM_START_FRACTION, WARM_START_NOISE
-from sb3_rlap.common.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
-from sb3_rlap.common.selection import SELECTION_RULES
-from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
+from sb3_rlap.planners.base import WARM_START_FRACTION, WARM_START_NOISE
+from sb3_rlap.planners.selection import SELECTION_RULES
+from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
 
 th.set_num_threads(1)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import inspect
 import io
 import json
 import os
@@ -22,9 +21,10 @@ import yaml
 from filelock import FileLock
 
 from sb3_rlap import RLAP_MOP, RLAP_SOP, DDPGBaseline
-from sb3_rlap.common.hyperparams import HYPERPARAMS_DIR, algorithms
-from sb3_rlap.common.rlap import RLAP
-from sb3_rlap.zoo import SAMPLERS, convert_rlap_params, default_config_file, register_with_rl_zoo3
+from sb3_rlap.experiments.benchmark.settings import accepted_keys
+from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, algorithms, benchmark_algorithms
+from sb3_rlap.experiments.zoo import SAMPLERS, convert_rlap_params, default_config_file, register_with_rl_zoo3
+from sb3_rlap.rlap import RLAP
 
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
 MO_CARTPOLE = "sb3_rlap/mo-cartpole-v0"
@@ -109,7 +109,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, s
                 if algo == "rlap_mop":
                     extra = ["-tb", str(folder / "tb"), "--eval-freq", "250", "--eval-episodes", "2"]
                 args = ["--algo", algo, "--env", CARTPOLE, "-n", "500", "-f", str(folder / "logs"), "--seed", "0"]
-                commands[algo] = (_command("sb3_rlap.train", [*args, "--num-threads", "1", *extra]), folder)
+                commands[algo] = (_command("sb3_rlap.experiments.train", [*args, "--num-threads", "1", *extra]), folder)
             done.write_text(json.dumps(_run_all(commands)))
         stdouts = json.loads(done.read_text())
     return {algo: (root / algo, stdouts[algo]) for algo in ALGOS}
@@ -128,7 +128,7 @@ def test_train_saves_a_model_the_algorithm_loads(trained: dict, algo: str) -> No
     assert type(model) is cls
     assert model.num_timesteps == 500
     assert model.actor_learning_rate == pytest.approx(2.5e-5)  # the paper's two learning rates reached the model
-    assert model.planning == (algo != "ddpg")
+    assert isinstance(model, RLAP) == (algo != "ddpg")
 
 
 @pytest.mark.slow
@@ -137,10 +137,10 @@ def test_enjoy_runs_the_trained_model(trained: dict, algo: str) -> None:
     folder, _ = trained[algo]
     args = ["--algo", algo, "--env", CARTPOLE, "-f", str(folder / "logs"), "--no-render", "-n", "100"]
     args += ["--num-threads", "1"]
-    if algo == "rlap_mop":  # once through `python -m sb3_rlap.enjoy` in its own process
-        stdout = _run("sb3_rlap.enjoy", args, folder)
+    if algo == "rlap_mop":  # once through `python -m sb3_rlap.experiments.enjoy` in its own process
+        stdout = _run("sb3_rlap.experiments.enjoy", args, folder)
     else:  # the same rl-zoo3 enjoy in this process: a process start costs more than the run
-        from sb3_rlap.enjoy import main
+        from sb3_rlap.experiments.enjoy import main
 
         with contextlib.redirect_stdout(io.StringIO()) as buffer:
             assert main(args) == 0
@@ -150,7 +150,7 @@ def test_enjoy_runs_the_trained_model(trained: dict, algo: str) -> None:
 
 @pytest.mark.slow
 def test_enjoy_with_planning_runs_in_process(trained: dict) -> None:
-    from sb3_rlap.cli import main
+    from sb3_rlap.experiments.cli import main
 
     folder, _ = trained["rlap_mop"]
     original = RLAP.predict
@@ -160,7 +160,7 @@ def test_enjoy_with_planning_runs_in_process(trained: dict) -> None:
 
 
 def test_planning_at_inference_makes_predict_plan() -> None:
-    from sb3_rlap.cli import _planning_at_inference
+    from sb3_rlap.experiments.cli import _planning_at_inference
 
     model = RLAP_MOP(
         "MlpPolicy",
@@ -210,10 +210,10 @@ def test_two_workers_share_one_study(tmp_path: Path) -> None:
     base += ["-params", "learning_starts:250"]  # not tuned: fewer learning steps per trial keep the test short
     complete = optuna.trial.TrialState.COMPLETE
     # Different seeds: workers with the same sampler seed would propose the same parameters.
-    _run("sb3_rlap.train", [*base, "--seed", "0"], tmp_path)
+    _run("sb3_rlap.experiments.train", [*base, "--seed", "0"], tmp_path)
     study = optuna.load_study(study_name="S", storage=storage)
     assert len(study.get_trials(states=(complete,))) == 2
-    _run("sb3_rlap.train", [*base, "--seed", "1"], tmp_path)
+    _run("sb3_rlap.experiments.train", [*base, "--seed", "1"], tmp_path)
     study = optuna.load_study(study_name="S", storage=storage)
     assert optuna.get_all_study_names(storage) == ["S"]
     assert len(study.get_trials(states=(complete,))) >= 4
@@ -273,7 +273,7 @@ def test_default_config_files() -> None:
 
 
 def test_cli_dispatch(capsys: pytest.CaptureFixture) -> None:
-    from sb3_rlap.cli import main
+    from sb3_rlap.experiments.cli import main
 
     assert main(["--help"]) == 0
     assert "train" in capsys.readouterr().out
@@ -287,7 +287,7 @@ def test_cli_dispatch(capsys: pytest.CaptureFixture) -> None:
 # ------------------------------------------------------------------------------ hyperparameter files
 def _entries() -> list[tuple[str, str]]:
     pairs = []
-    for algo in sorted(algorithms()):
+    for algo in sorted(benchmark_algorithms()):
         with open(os.path.join(HYPERPARAMS_DIR, f"{algo}.yml")) as file:
             pairs += [(algo, name) for name in yaml.safe_load(file)]
     return pairs
@@ -301,17 +301,6 @@ def _makeable(env_id: str) -> bool:
     return True
 
 
-def _constructor_params(cls: type) -> set[str]:
-    names: set[str] = set()
-    for klass in cls.__mro__:
-        if klass is object or "__init__" not in vars(klass):
-            continue
-        names |= set(inspect.signature(klass.__init__).parameters) - {"self", "args", "kwargs"}
-        if klass is RLAP:  # below RLAP only SB3's DDPG/TD3, whose arguments RLAP repeats
-            break
-    return names
-
-
 @pytest.mark.parametrize(("algo", "entry"), _entries())
 def test_every_key_of_every_entry_is_accepted(algo: str, entry: str, tmp_path: Path) -> None:
     from rl_zoo3.exp_manager import ExperimentManager
@@ -319,10 +308,10 @@ def test_every_key_of_every_entry_is_accepted(algo: str, entry: str, tmp_path: P
     register_with_rl_zoo3()
     with open(os.path.join(HYPERPARAMS_DIR, f"{algo}.yml")) as file:
         hyperparams: dict[str, Any] = yaml.safe_load(file)[entry]
-    cls = algorithms()[algo]
+    cls = benchmark_algorithms()[algo]
     env_id = MO_CARTPOLE if entry == "default" else entry  # 'default' is for MO-Gymnasium envs
     if not _makeable(env_id):
-        unknown = set(hyperparams) - ZOO_KEYS - _constructor_params(cls)
+        unknown = set(hyperparams) - accepted_keys(algo)
         assert not unknown, f"{algo}.yml [{entry}]: {cls.__name__} takes no {sorted(unknown)}"
         return
     # Through rl-zoo3's own preprocessing (schedules, policy_kwargs strings, noise, wrappers).
@@ -351,5 +340,6 @@ def test_every_key_of_every_entry_is_accepted(algo: str, entry: str, tmp_path: P
     env = model.get_env()
     env.reset()
     _, _, _, infos = env.step(np.array([env.action_space.sample()]))
-    assert np.shape(infos[0].get("vector_reward")) == (model.reward_dim,), f"{algo}.yml [{entry}]: no reward vector"
+    if isinstance(model, RLAP):
+        assert np.shape(infos[0].get("vector_reward")) == (model.reward_dim,), f"{algo}.yml [{entry}]: no vector"
     env.close()

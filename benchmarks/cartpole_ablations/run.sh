@@ -34,6 +34,6 @@ for variant in "${variants[@]}"; do
   flags=${variant#*:}
   if [[ -n "$only" && " $only " != *" $name "* ]]; then continue; fi
   # shellcheck disable=SC2086
-  python -m sb3_rlap.benchmark --env sb3_rlap/MOCartPole-v0 --algos rlap_mop --seeds "$seeds" --jobs 2 \
+  python -m sb3_rlap.experiments.benchmark --env sb3_rlap/MOCartPole-v0 --algos rlap_mop --seeds "$seeds" --jobs 2 \
     --set planner_backend=torch $flags "$@" --out "benchmarks/cartpole_ablations/${prefix}${name}"
 done

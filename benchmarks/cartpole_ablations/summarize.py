@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import os
 
-from sb3_rlap.benchmark.stats import compare, mean_std
+from sb3_rlap.experiments.benchmark.stats import compare, mean_std
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCHMARKS = os.path.dirname(HERE)

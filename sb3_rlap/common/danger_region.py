@@ -36,12 +36,14 @@ class DangerRegion:
 
     :param state_bounds: ``(2, obs_dim)`` low/high, checked by :func:`validate_state_bounds`
     :param fraction: the danger fraction in ``(0, 1]``
+    :param obs_dim: the observation size the bounds must match (default: theirs)
     """
 
-    def __init__(self, state_bounds: np.ndarray, fraction: float) -> None:
+    def __init__(self, state_bounds: np.ndarray | list, fraction: float, obs_dim: int | None = None) -> None:
         if not 0.0 < fraction <= 1.0:
             raise ValueError(f"danger_fraction must be in (0, 1], got {fraction}")
-        bounds = validate_state_bounds(state_bounds, np.shape(state_bounds)[-1])
+        bounds = validate_state_bounds(state_bounds, np.shape(state_bounds)[-1] if obs_dim is None else obs_dim)
+        self.bounds = bounds
         self.bounded = np.isfinite(bounds).all(axis=0)
         low, high = np.where(self.bounded, bounds, 0.0)
         self.center = (low + high) / 2.0

@@ -1,24 +1,23 @@
-"""RLAP's policy: SB3's TD3/DDPG actor-critic plus the multi-objective reward model."""
+"""RLAP's policies: SB3's TD3/DDPG and SAC actor-critics plus the multi-objective reward model."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import torch as th
-from gymnasium import spaces
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
-from torch import nn
 
 from sb3_rlap.common.reward_model import RewardModel
 
 
-class RLAPPolicy(TD3Policy):
-    """Actor, critic, their targets and the reward model ``R_nu(s, a)`` with ``reward_dim`` outputs.
+class RewardModelPolicy(BasePolicy):
+    """Mixin, placed before an SB3 actor-critic policy: adds the reward model ``R_nu(s, a)``.
 
-    The reward model lives here so that saving the model or the policy alone carries it.
-    Arguments are those of SB3's ``TD3Policy`` plus:
+    The reward model lives in the policy so that saving the model or the policy alone carries it.
+    Arguments are those of the SB3 policy plus:
 
     :param reward_dim: number of objectives ``m``
     :param reward_net_arch: hidden layers of the reward model (default: the critic's, as in the paper)
@@ -27,49 +26,29 @@ class RLAPPolicy(TD3Policy):
     :param reward_optimizer_kwargs: extra arguments of that optimizer
     """
 
+    critic_kwargs: dict[str, Any]
+    activation_fn: type[th.nn.Module]
+
     def __init__(
         self,
-        observation_space: spaces.Space,
-        action_space: spaces.Box,
-        lr_schedule: Schedule,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        activation_fn: type[nn.Module] = nn.ReLU,
-        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
-        features_extractor_kwargs: dict[str, Any] | None = None,
-        normalize_images: bool = True,
-        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
-        optimizer_kwargs: dict[str, Any] | None = None,
-        n_critics: int = 1,
-        share_features_extractor: bool = False,
+        *args: Any,
         reward_dim: int = 1,
         reward_net_arch: list[int] | None = None,
         reward_learning_rate: float = 1e-3,
         reward_optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         reward_optimizer_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
     ) -> None:
-        # Read by _build(), which TD3Policy.__init__ calls.
+        # Read by _build(), which the SB3 policy's __init__ calls.
         self.reward_dim = reward_dim
         self.reward_net_arch = reward_net_arch
         self.reward_learning_rate = reward_learning_rate
         self.reward_optimizer_class = reward_optimizer_class
         self.reward_optimizer_kwargs = reward_optimizer_kwargs or {}
-        super().__init__(
-            observation_space,
-            action_space,
-            lr_schedule,
-            net_arch,
-            activation_fn,
-            features_extractor_class,
-            features_extractor_kwargs,
-            normalize_images,
-            optimizer_class,
-            optimizer_kwargs,
-            n_critics,
-            share_features_extractor,
-        )
+        super().__init__(*args, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
-        super()._build(lr_schedule)
+        super()._build(lr_schedule)  # type: ignore[misc]
         self.reward_model = self.make_reward_model()
         self.reward_model.optimizer = self.reward_optimizer_class(
             self.reward_model.parameters(),
@@ -83,7 +62,7 @@ class RLAPPolicy(TD3Policy):
         return RewardModel(
             self.observation_space,
             self.action_space,  # type: ignore[arg-type]
-            net_arch=arch,  # type: ignore[arg-type]
+            net_arch=arch,
             features_extractor=features_extractor,
             features_dim=features_extractor.features_dim,
             reward_dim=self.reward_dim,
@@ -105,6 +84,16 @@ class RLAPPolicy(TD3Policy):
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)
         self.reward_model.set_training_mode(mode)
+
+
+class RLAPPolicy(RewardModelPolicy, TD3Policy):
+    """DDPG/TD3 actor, critic(s), their targets and the reward model (arguments: ``TD3Policy``'s and
+    :class:`RewardModelPolicy`'s)."""
+
+
+class RLAPSACPolicy(RewardModelPolicy, SACPolicy):
+    """SAC's squashed-Gaussian actor, twin critics, critic targets and the reward model (arguments:
+    ``SACPolicy``'s and :class:`RewardModelPolicy`'s)."""
 
 
 MlpPolicy = RLAPPolicy

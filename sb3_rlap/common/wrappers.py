@@ -1,4 +1,4 @@
-"""Scalarising an MO-Gymnasium env the way RLAP reads it."""
+"""Env wrappers: scalarising an MO-Gymnasium env the way RLAP reads it, and scaling observations by bounds."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from mo_gymnasium.wrappers import LinearReward
+from stable_baselines3.common.monitor import Monitor
 
 
 class UnitLinearReward(LinearReward):
@@ -31,6 +32,25 @@ class UnitLinearReward(LinearReward):
         info["vector_reward"] = reward
         info["reward_weights"] = self.w.copy()
         return observation, float(np.dot(reward, self.w)), terminated, truncated, info
+
+
+def linear_reward(env: gym.Env) -> gym.Env:
+    """rl-zoo3 ``env_wrapper`` for MO-Gymnasium envs: unit-weight ``LinearReward`` *beneath* SB3's ``Monitor``.
+
+    rl-zoo3 (through SB3's ``make_vec_env``) applies ``env_wrapper`` outside the ``Monitor``, which
+    cannot sum vector rewards (``float(reward)`` fails); so ``env_wrapper:
+    mo_gymnasium.wrappers.LinearReward`` crashes on the first step. Use
+    ``env_wrapper: sb3_rlap.common.wrappers.linear_reward`` instead: scalar reward = sum of the objectives,
+    the vector in ``info["vector_reward"]``.
+
+    :param env: the env rl-zoo3 built (normally a ``Monitor``)
+    :return: ``env`` with :class:`UnitLinearReward` inside its ``Monitor``
+    """
+    if isinstance(env, Monitor):
+        # Monitor keeps no copy of the inner env's spaces (Gymnasium wrappers read them through .env).
+        env.env = UnitLinearReward(env.env)
+        return env
+    return UnitLinearReward(env)
 
 
 class BoundsScaledObservation(gym.ObservationWrapper):

@@ -1,29 +1,27 @@
-"""The paper's DDPG baseline: RLAP's networks, optimiser and two learning rates, without planning."""
+"""The paper's DDPG baseline: SB3's DDPG with separate actor and critic learning rates, nothing else."""
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import TypeVar
 
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3 import DDPG
+from stable_baselines3.common.type_aliases import MaybeCallback
 
-from sb3_rlap.common.policies import RLAPPolicy
-from sb3_rlap.common.rlap import RLAP
+from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
 
 SelfDDPGBaseline = TypeVar("SelfDDPGBaseline", bound="DDPGBaseline")
 
 
-class DDPGBaseline(RLAP):
-    """DDPG with separate actor and critic learning rates (SB3's ``DDPG`` has one).
+class DDPGBaseline(SeparateActorLearningRate, DDPG):
+    """SB3's ``DDPG`` (its policy, buffer and update, n-step returns included) plus ``actor_learning_rate``.
 
-    It is :class:`~sb3_rlap.common.rlap.RLAP` with ``planning=False`` and ``msd_coef=0``: no
-    planner, no MSD term, no reward-model updates, SB3's plain replay buffer; so a comparison with
-    RLAP-SOP/MOP differs only by what RLAP adds. Arguments: those of SB3's ``DDPG`` plus
-    ``actor_learning_rate``.
+    It shares no code with RLAP, so a change to RLAP cannot change the baseline it is compared with.
+    With ``actor_learning_rate == learning_rate`` it is SB3's ``DDPG`` bit for bit. Arguments: those of
+    SB3's ``DDPG`` plus
+
+    :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``, which
+        stays the critic's)
     """
-
-    def __init__(self, policy: str | type[RLAPPolicy], env: GymEnv | str, **kwargs: Any) -> None:
-        kwargs.update(planning=False, msd_coef=0.0)
-        super().__init__(policy, env, **kwargs)
 
     def learn(
         self: SelfDDPGBaseline,

@@ -7,7 +7,7 @@
 default:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  env_wrapper: sb3_rlap.zoo.linear_reward
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward
   noise_type: 'normal'
   noise_std: 0.1
 
@@ -28,7 +28,7 @@ sb3_rlap/MOCartPole-v0: &cartpole
 
 sb3_rlap/mo-cartpole-v0:
   <<: *cartpole
-  env_wrapper: sb3_rlap.zoo.linear_reward
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward
 
 sb3_rlap/Palpation-v0: &palpation
   n_timesteps: 10000
@@ -46,4 +46,4 @@ sb3_rlap/Palpation-v0: &palpation
 
 sb3_rlap/mo-palpation-v0:
   <<: *palpation
-  env_wrapper: sb3_rlap.zoo.linear_reward
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward

@@ -1,32 +1,23 @@
-"""RLAP-SOP: RLAP with single-objective planning (Pan et al. 2019, Algorithm 1)."""
+"""RLAP-SOP: DDPG with single-objective planning (Pan et al. 2019, Algorithm 1)."""
 
 from __future__ import annotations
 
 from typing import TypeVar
 
+from stable_baselines3 import DDPG
 from stable_baselines3.common.type_aliases import MaybeCallback
 
-from sb3_rlap.common.planners import SingleObjectivePlanner, make_sop_planner
-from sb3_rlap.common.rlap import RLAP
+from sb3_rlap.rlap import SingleObjectivePlanning, TD3Updates
 
 SelfRLAP_SOP = TypeVar("SelfRLAP_SOP", bound="RLAP_SOP")
 
 
-class RLAP_SOP(RLAP):
+class RLAP_SOP(SingleObjectivePlanning, TD3Updates, DDPG):
     """DDPG whose actions near the state bounds come from a GA maximising ``sum_i w_i R_i(s, a)``
     over the learned reward model (``w = objective_weights``), and whose actor also learns from them.
 
-    Arguments: those of :class:`sb3_rlap.common.rlap.RLAP`.
+    Arguments: those of SB3's ``DDPG`` and of :class:`sb3_rlap.rlap.RLAP`.
     """
-
-    def _make_planner(self) -> SingleObjectivePlanner:
-        return make_sop_planner(
-            self.planner_backend,
-            action_dim=self.action_space.shape[0],  # type: ignore[index]
-            population_size=self.population_size,
-            n_generations=self.n_generations,
-            objective_weights=self.objective_weights,  # type: ignore[arg-type]
-        )
 
     def learn(
         self: SelfRLAP_SOP,

@@ -2,16 +2,14 @@
 
 Every algorithm and seed is evaluated on the same start states: a separate eval env per episode,
 reset with seed ``EVAL_SEED_OFFSET + i``. The policy is deterministic, and evaluation leaves the
-training untouched (its own envs; with planning, the planner's RNG and planned pairs are restored),
+training untouched (its own envs; planning at evaluation draws from its own random stream),
 so a run's training is the same whether or how often it is evaluated.
 """
 
 from __future__ import annotations
 
-import copy
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -24,33 +22,12 @@ EVAL_SEED_OFFSET = 10_000
 BASE_METRICS = ("ER", "SR", "return", "length")
 PLAN_SUFFIX = "_plan"
 
-# RLAP attributes that predict(plan=True) changes: restored so that evaluating never alters training.
-_PLANNER_STATE = (
-    "planner_rng",
-    "planned_pairs",
-    "_planned_steps",
-    "_planner_calls",
-    "_planner_time",
-    "_pareto_total",
-    "total_planned_steps",
-    "planner_fallbacks",
-)
-
 
 def can_plan(model: BaseAlgorithm) -> bool:
-    """Whether ``model.predict(..., plan=True)`` works (an RLAP model built with planning)."""
-    return bool(getattr(model, "planning", False))
+    """Whether ``model.predict(..., plan=True)`` works (an RLAP model)."""
+    from sb3_rlap.rlap import RLAP
 
-
-@contextmanager
-def preserved_planner_state(model: BaseAlgorithm) -> Iterator[None]:
-    """Restore the planner's RNG, planned pairs and counters on exit."""
-    saved = {name: copy.deepcopy(getattr(model, name)) for name in _PLANNER_STATE if hasattr(model, name)}
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            setattr(model, name, value)
+    return isinstance(model, RLAP)
 
 
 def max_discounted_return(env: gym.Env, gamma: float = ER_GAMMA) -> float | None:
@@ -166,8 +143,7 @@ class BenchmarkEvalCallback(BaseCallback):
         row: dict[str, Any] = {"step": int(self.model.num_timesteps)}
         row.update(evaluate(self.model, self.envs, self.seeds, self.gamma))
         if self.eval_plan and can_plan(self.model):
-            with preserved_planner_state(self.model):
-                planned = evaluate(self.model, self.envs, self.seeds, self.gamma, plan=True)
+            planned = evaluate(self.model, self.envs, self.seeds, self.gamma, plan=True)
             row.update({f"{key}{PLAN_SUFFIX}": value for key, value in planned.items()})
         self.eval_seconds += time.perf_counter() - start
         self.curve.append(row)

@@ -1,9 +1,9 @@
 """The ``sb3-rlap`` command: rl-zoo3's ``train`` and ``enjoy`` with RLAP registered, and ``benchmark``.
 
 ``sb3-rlap train ...`` and ``sb3-rlap enjoy ...`` take every rl-zoo3 flag (they *are* rl-zoo3's
-``train()`` and ``enjoy()``, after :func:`sb3_rlap.zoo.register_with_rl_zoo3`); ``enjoy`` adds
+``train()`` and ``enjoy()``, after :func:`sb3_rlap.experiments.zoo.register_with_rl_zoo3`); ``enjoy`` adds
 ``--plan``: act with the planner in the dangerous region (the paper's Fig. 5). ``sb3-rlap benchmark``
-runs :mod:`sb3_rlap.benchmark`.
+runs :mod:`sb3_rlap.experiments.benchmark`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ USAGE = """usage: sb3-rlap {train,enjoy,benchmark} [ARGS...]
 RLAP-SOP / RLAP-MOP (Pan et al. 2019) for Stable-Baselines3.
 
 commands:
-  train      rl-zoo3's train with rlap_mop, rlap_sop and ddpg (the paper's DDPG baseline) registered
+  train      rl-zoo3's train with rlap_mop, rlap_sop, rlap_mop_td3, rlap_mop_sac and ddpg (the paper's
+             DDPG baseline) registered
              and this package's hyperparams/*.yml as default (sb3-rlap train -h: every rl-zoo3 flag)
   enjoy      rl-zoo3's enjoy for those algorithms; --plan acts with the planner near the bounds
   benchmark  the paper's comparison (sb3-rlap benchmark -h)
@@ -42,13 +43,13 @@ def _argv(prog: str, args: Sequence[str]) -> Iterator[None]:
 
 @contextlib.contextmanager
 def _planning_at_inference() -> Iterator[None]:
-    """Make ``predict`` of every RLAP model plan in the dangerous region (models built with planning)."""
-    from sb3_rlap.common.rlap import RLAP
+    """Make ``predict`` of every RLAP model plan in the dangerous region."""
+    from sb3_rlap.rlap import RLAP
 
     original = RLAP.predict
 
     def predict(self: RLAP, *args: Any, **kwargs: Any) -> Any:
-        kwargs.setdefault("plan", self.planning)
+        kwargs.setdefault("plan", True)
         return original(self, *args, **kwargs)
 
     RLAP.predict = predict  # type: ignore[method-assign]
@@ -59,7 +60,7 @@ def _planning_at_inference() -> Iterator[None]:
 
 
 def _zoo_command(name: str, args: list[str]) -> int:
-    from sb3_rlap.zoo import register_with_rl_zoo3
+    from sb3_rlap.experiments.zoo import register_with_rl_zoo3
 
     register_with_rl_zoo3()
     plan = name == "enjoy" and "--plan" in args
@@ -79,7 +80,7 @@ def _zoo_command(name: str, args: list[str]) -> int:
 
 
 def _benchmark(args: list[str]) -> int:
-    from sb3_rlap.benchmark import main as benchmark_main
+    from sb3_rlap.experiments.benchmark import main as benchmark_main
 
     result = benchmark_main(args)
     return int(result) if isinstance(result, int) else 0

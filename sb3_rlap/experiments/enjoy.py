@@ -1,4 +1,4 @@
-"""``python -m sb3_rlap.enjoy ARGS`` is ``sb3-rlap enjoy ARGS``: rl-zoo3's enjoy with RLAP registered."""
+"""``python -m sb3_rlap.experiments.enjoy ARGS`` is ``sb3-rlap enjoy ARGS``: rl-zoo3's enjoy with RLAP registered."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     :param argv: rl-zoo3 ``enjoy`` arguments (default: ``sys.argv[1:]``)
     :return: the exit status
     """
-    from sb3_rlap.cli import main as cli_main
+    from sb3_rlap.experiments.cli import main as cli_main
 
     return cli_main(["enjoy", *(sys.argv[1:] if argv is None else argv)])
 

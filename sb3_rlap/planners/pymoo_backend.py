@@ -15,7 +15,7 @@ from pymoo.core.problem import Problem
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.optimize import minimize
 
-from sb3_rlap.common.planners.base import (
+from sb3_rlap.planners.base import (
     MultiObjectivePlanner,
     PairFunction,
     PlanningModel,

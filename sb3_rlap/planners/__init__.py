@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_rlap.common.planners.base import (
+from sb3_rlap.planners.base import (
     MultiObjectivePlanner,
     Planner,
     PlanningModel,
     PlanResult,
     SingleObjectivePlanner,
 )
-from sb3_rlap.common.planners.pymoo_backend import PymooGAPlanner, PymooNSGA2Planner
-from sb3_rlap.common.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner
+from sb3_rlap.planners.pymoo_backend import PymooGAPlanner, PymooNSGA2Planner
+from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner
 
 PLANNER_BACKENDS = ("pymoo", "torch")
 

@@ -1,4 +1,4 @@
-"""``sb3-rlap benchmark`` / ``python -m sb3_rlap.benchmark``: the paper's comparison in one command."""
+"""``sb3-rlap benchmark`` / ``python -m sb3_rlap.experiments.benchmark``: the paper's comparison in one command."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import shlex
 import sys
 from typing import Any
 
-from sb3_rlap.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET, max_discounted_return
-from sb3_rlap.benchmark.report import render_table, write_report
-from sb3_rlap.benchmark.runner import RunSpec, load_finished, run_all
-from sb3_rlap.benchmark.settings import ALGO_LABELS, ALGO_ORDER, parse_set, resolve_hyperparams
+from sb3_rlap.experiments.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET, max_discounted_return
+from sb3_rlap.experiments.benchmark.report import render_table, write_report
+from sb3_rlap.experiments.benchmark.runner import RunSpec, load_finished, run_all
+from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, PAPER_ALGOS, parse_set, resolve_hyperparams
 
 DESCRIPTION = """\
 Train each algorithm with each seed, evaluate the deterministic policy every --eval-freq steps on
@@ -51,9 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--algos",
         nargs="+",
         choices=ALGO_ORDER,
-        default=list(ALGO_ORDER),
+        default=list(PAPER_ALGOS),
         metavar="ALGO",
-        help="any of ddpg rlap_sop rlap_mop (default: all three)",
+        help="any of " + " ".join(ALGO_ORDER) + " (default: the paper's ddpg rlap_sop rlap_mop)",
     )
     parser.add_argument(
         "--seeds",

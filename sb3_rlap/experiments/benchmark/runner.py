@@ -48,7 +48,7 @@ def code_digest() -> str:
 class RunSpec:
     """Everything one run needs; picklable, so it crosses to a spawned worker.
 
-    :param algo: algorithm name (``ddpg``, ``rlap_sop``, ``rlap_mop``)
+    :param algo: algorithm name (a key of ``ALGO_ORDER``)
     :param seed: the training seed
     :param env_id: Gymnasium id of the env
     :param hyperparams: the rl-zoo3-style entry (after overrides), as in the YAML
@@ -122,9 +122,9 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     :return: the run record (``config``, ``curve``, ``final``, timings, ``train_stats``)
     """
     import sb3_rlap
-    from sb3_rlap.benchmark.evaluation import BenchmarkEvalCallback
-    from sb3_rlap.common.hyperparams import algorithms, model_kwargs
-    from sb3_rlap.common.rlap import RLAP
+    from sb3_rlap.experiments.benchmark.evaluation import BenchmarkEvalCallback
+    from sb3_rlap.experiments.hyperparams import benchmark_algorithms, model_kwargs
+    from sb3_rlap.rlap import RLAP
 
     start = time.perf_counter()
     make_env = make_env_factory(spec.env_id, None)
@@ -143,7 +143,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     # Small MLPs run faster on the CPU, and several workers should not share one GPU by accident.
     kwargs.setdefault("device", "cpu")
     kwargs["verbose"] = 0
-    model = algorithms()[spec.algo](extra.get("policy", "MlpPolicy"), env, seed=spec.seed, **kwargs)
+    model = benchmark_algorithms()[spec.algo](extra.get("policy", "MlpPolicy"), env, seed=spec.seed, **kwargs)
     callback = BenchmarkEvalCallback(
         make_env, spec.eval_freq, spec.eval_episodes, spec.timesteps, eval_plan=spec.eval_plan
     )
@@ -156,7 +156,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         # SB3's Monitor record of the last (up to) 100 training episodes, exploration and planning included.
         "last_episodes_mean_length": float(np.mean([info["l"] for info in model.ep_info_buffer or [{"l": np.nan}]])),
     }
-    if isinstance(model, RLAP) and model.planning:
+    if isinstance(model, RLAP):
         train_stats.update(
             planned_steps=int(model.total_planned_steps),
             planned_fraction=model.total_planned_steps / max(model.num_timesteps, 1),

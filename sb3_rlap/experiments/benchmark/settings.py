@@ -26,11 +26,22 @@ from typing import Any
 
 import yaml
 
-from sb3_rlap.common.hyperparams import HYPERPARAMS_DIR, algorithms
+from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, benchmark_algorithms
 
-ALGO_ORDER = ("ddpg", "rlap_sop", "rlap_mop")
-ALGO_LABELS = {"ddpg": "DDPG", "rlap_sop": "RLAP-SOP", "rlap_mop": "RLAP-MOP"}
+ALGO_ORDER = ("ddpg", "rlap_sop", "rlap_mop", "td3", "rlap_mop_td3", "sac", "rlap_mop_sac")
+PAPER_ALGOS = ("ddpg", "rlap_sop", "rlap_mop")
+ALGO_LABELS = {
+    "ddpg": "DDPG",
+    "rlap_sop": "RLAP-SOP",
+    "rlap_mop": "RLAP-MOP",
+    "td3": "TD3",
+    "rlap_mop_td3": "RLAP-MOP (TD3)",
+    "sac": "SAC",
+    "rlap_mop_sac": "RLAP-MOP (SAC)",
+}
 REFERENCE_ALGO = "rlap_mop"  # the paper's t-tests compare every method with RLAP-MOP
+# ... and each SB3 base with RLAP-MOP on that base.
+REFERENCE_OF = {"ddpg": "rlap_mop", "rlap_sop": "rlap_mop", "td3": "rlap_mop_td3", "sac": "rlap_mop_sac"}
 
 # rl-zoo3 keys that ``model_kwargs`` turns into arguments (or that the runner reads): every algorithm takes them.
 ZOO_KEYS = frozenset({"n_timesteps", "policy", "env_wrapper", "n_envs", "noise_type", "noise_std", "policy_kwargs"})
@@ -55,15 +66,9 @@ def _init_parameters(cls: type) -> set[str]:
 def accepted_keys(algo: str) -> frozenset[str]:
     """The hyperparameter keys ``algo`` accepts (its constructor's arguments plus the rl-zoo3 keys).
 
-    DDPG takes only what SB3's DDPG takes plus ``actor_learning_rate``: the planner's and the MSD
-    term's arguments, though RLAP's constructor would swallow them, mean nothing there.
+    So ``--set population_size=...`` reaches the RLAP algorithms only, never a baseline.
     """
-    from stable_baselines3 import DDPG
-
-    keys = _init_parameters(algorithms()[algo])
-    if algo == "ddpg":
-        keys &= _init_parameters(DDPG) | {"actor_learning_rate"}
-    return frozenset(keys | ZOO_KEYS)
+    return frozenset(_init_parameters(benchmark_algorithms()[algo]) | ZOO_KEYS)
 
 
 def parse_value(text: str) -> Any:

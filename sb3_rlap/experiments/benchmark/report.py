@@ -19,13 +19,21 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from sb3_rlap.benchmark.evaluation import BASE_METRICS, PLAN_SUFFIX
-from sb3_rlap.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_ALGO
-from sb3_rlap.benchmark.stats import ALPHA, compare, mean_std
+from sb3_rlap.experiments.benchmark.evaluation import BASE_METRICS, PLAN_SUFFIX
+from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_ALGO, REFERENCE_OF
+from sb3_rlap.experiments.benchmark.stats import ALPHA, compare, mean_std
 
 TESTED_METRICS = ("ER", "SR")
 TIMING_KEYS = ("wall_seconds", "train_seconds", "eval_seconds")
-COLORS = {"ddpg": "tab:blue", "rlap_sop": "tab:orange", "rlap_mop": "tab:green"}
+COLORS = {
+    "ddpg": "tab:blue",
+    "rlap_sop": "tab:orange",
+    "rlap_mop": "tab:green",
+    "td3": "tab:purple",
+    "rlap_mop_td3": "tab:red",
+    "sac": "tab:brown",
+    "rlap_mop_sac": "tab:pink",
+}
 
 
 def _clean(value: Any) -> Any:
@@ -107,15 +115,14 @@ def build_summary(
         last = lines[-1] if lines else ""
         summary["failed"].append({"run": name, "error": last, "traceback": f"runs/{name}.error.txt"})
     comparisons: dict[str, Any] = {"reference": REFERENCE_ALGO, "alpha": ALPHA}
-    reference = summary["algorithms"].get(REFERENCE_ALGO)
     for metric in TESTED_METRICS:
         comparisons[metric] = {}
-        if reference is None or not reference["seeds"]:
-            continue
         for algo, entry in summary["algorithms"].items():
-            if algo != REFERENCE_ALGO and entry["seeds"]:
-                result = compare(reference["final"][metric], entry["final"][metric])
-                comparisons[metric][algo] = {"t": result.t, "p": result.p, "mark": result.mark}
+            reference = summary["algorithms"].get(REFERENCE_OF.get(algo, ""))
+            if reference is None or not reference["seeds"] or not entry["seeds"]:
+                continue
+            result = compare(reference["final"][metric], entry["final"][metric])
+            comparisons[metric][algo] = {"t": result.t, "p": result.p, "mark": result.mark, "vs": REFERENCE_OF[algo]}
     summary["comparisons"] = comparisons
     return _clean(summary)
 
@@ -156,8 +163,9 @@ def render_table(summary: dict[str, Any]) -> str:
         f"(gamma = {settings.get('er_gamma', 0.99)})"
         + (f", maximum possible {max_er:.1f}" if max_er else "")
         + "; SR: success rate.",
-        f"Welch t-test (two-sided, {alpha:.0%}) of {reference} against each algorithm: `+` {reference} significantly "
-        f"better, `=` no significant difference, `-` significantly worse.",
+        f"Welch t-test (two-sided, {alpha:.0%}) of {reference} against each algorithm (of RLAP-MOP on TD3 / SAC "
+        f"against TD3 / SAC): `+` the RLAP-MOP significantly better, `=` no significant difference, `-` "
+        "significantly worse.",
         "",
     ]
     header = ["algorithm", "runs", "ER", "p (ER)", *(["ER / max"] if max_er else []), "SR", "p (SR)"]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch as th
 
-from sb3_rlap.common.selection import select_candidates, validate_selection
+from sb3_rlap.planners.selection import select_candidates, validate_selection
 
 # (observations (N, obs_dim), actions (N, d)) -> values
 PairFunction = Callable[[th.Tensor, th.Tensor], th.Tensor]
@@ -106,8 +106,9 @@ class MultiObjectivePlanner(Planner):
     :param planning_objectives: indices of the objectives NSGA-II maximises
     :param primary_objective: index of the primary objective (for ``q_then_primary`` and ``primary``)
     :param n_candidates: the paper's ``n``, the Q-filtered set size
-    :param selection: a rule of :data:`sb3_rlap.common.selection.SELECTION_RULES`
-    :param objective_weights: weights of the ``aggregate`` rule, one per objective
+    :param selection: a rule of :data:`sb3_rlap.planners.selection.SELECTION_RULES`
+    :param objective_weights: weights of the ``aggregate`` rule, one per objective (their number is
+        the number of objectives ``m``)
     """
 
     def __init__(
@@ -124,6 +125,14 @@ class MultiObjectivePlanner(Planner):
         super().__init__(action_dim, population_size, n_generations)
         if not 1 <= n_candidates <= population_size:
             raise ValueError(f"n_candidates must be in [1, population_size={population_size}], got {n_candidates}")
+        m = len(objective_weights)
+        if not 0 <= primary_objective < m:
+            raise ValueError(f"primary_objective must be in [0, reward_dim={m}), got {primary_objective}")
+        bad = [i for i in planning_objectives if not 0 <= i < m]
+        if bad or not planning_objectives or len(set(planning_objectives)) != len(planning_objectives):
+            raise ValueError(
+                f"planning_objectives must be distinct indices in [0, reward_dim={m}), got {planning_objectives}"
+            )
         self.planning_objectives = list(planning_objectives)
         self.primary_objective = primary_objective
         self.n_candidates = n_candidates

@@ -4,7 +4,7 @@
 ``train()`` / ``enjoy()``, so every rl-zoo3 flag works. Scripts that drive rl-zoo3 themselves call it
 once before using rl-zoo3::
 
-    from sb3_rlap.zoo import register_with_rl_zoo3
+    from sb3_rlap.experiments.zoo import register_with_rl_zoo3
 
     register_with_rl_zoo3()
     from rl_zoo3.train import train
@@ -40,13 +40,11 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
 import torch as th
 import yaml
-from stable_baselines3.common.monitor import Monitor
 
-from sb3_rlap.common.hyperparams import HYPERPARAMS_DIR, action_noise, algorithms
-from sb3_rlap.envs import UnitLinearReward, register_envs
+from sb3_rlap.envs import register_envs
+from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, action_noise, algorithms, baseline_algorithms
 
 if TYPE_CHECKING:
     import optuna
@@ -60,29 +58,10 @@ OPTIMIZERS: dict[str, type[th.optim.Optimizer]] = {"rmsprop": th.optim.RMSprop, 
 _OUR_CONFIG_ALGOS: set[str] = set()
 
 
-# ------------------------------------------------------------------------------------- env wrapper
-def linear_reward(env: gym.Env) -> gym.Env:
-    """rl-zoo3 ``env_wrapper`` for MO-Gymnasium envs: unit-weight ``LinearReward`` *beneath* SB3's ``Monitor``.
-
-    rl-zoo3 (through SB3's ``make_vec_env``) applies ``env_wrapper`` outside the ``Monitor``, which
-    cannot sum vector rewards (``float(reward)`` fails); so ``env_wrapper:
-    mo_gymnasium.wrappers.LinearReward`` crashes on the first step. Use
-    ``env_wrapper: sb3_rlap.zoo.linear_reward`` instead: scalar reward = sum of the objectives, the
-    vector in ``info["vector_reward"]``.
-
-    :param env: the env rl-zoo3 built (normally a ``Monitor``)
-    :return: ``env`` with :class:`sb3_rlap.envs.UnitLinearReward` inside its ``Monitor``
-    """
-    if isinstance(env, Monitor):
-        # Monitor keeps no copy of the inner env's spaces (Gymnasium wrappers read them through .env).
-        env.env = UnitLinearReward(env.env)
-        return env
-    return UnitLinearReward(env)
-
-
 # ------------------------------------------------------------------------------ Optuna search spaces
-def _sample_ddpg_space(trial: optuna.Trial) -> dict[str, Any]:
-    """rl-zoo3's DDPG/TD3 space (same names and ranges), the paper's net and optimiser, and the actor's lr."""
+def _sample_ddpg_space(trial: optuna.Trial, noise: bool = True) -> dict[str, Any]:
+    """rl-zoo3's DDPG/TD3 space (same names and ranges), the paper's net and optimiser, and the actor's lr;
+    without ``noise`` rl-zoo3's SAC space plus the same additions."""
     params: dict[str, Any] = {
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.0001, 0.03, log=True),
         "batch_size_pow": trial.suggest_int("batch_size_pow", 2, 11),
@@ -90,11 +69,12 @@ def _sample_ddpg_space(trial: optuna.Trial) -> dict[str, Any]:
         "actor_learning_rate": trial.suggest_float("actor_learning_rate", 1e-5, 0.002, log=True),
         "train_freq": trial.suggest_int("train_freq", 1, 10),
         "tau": trial.suggest_float("tau", 0.001, 0.08, log=True),
-        "noise_type": trial.suggest_categorical("noise_type", ["ornstein-uhlenbeck", "normal", None]),
-        "noise_std": trial.suggest_float("noise_std", 0, 0.5),
         "net_arch": trial.suggest_categorical("net_arch", list(NET_ARCHS)),
         "optimizer": trial.suggest_categorical("optimizer", list(OPTIMIZERS)),
     }
+    if noise:
+        params["noise_type"] = trial.suggest_categorical("noise_type", ["ornstein-uhlenbeck", "normal", None])
+        params["noise_std"] = trial.suggest_float("noise_std", 0, 0.5)
     trial.set_user_attr("gamma", 1 - params["one_minus_gamma"])
     trial.set_user_attr("batch_size", 2 ** params["batch_size_pow"])
     return params
@@ -186,21 +166,46 @@ def sample_rlap_sop_params(
 def sample_rlap_mop_params(
     trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict[str, Any]
 ) -> dict[str, Any]:
-    """Sampler for RLAP-MOP: RLAP-SOP's space plus ``n_candidates`` (the paper's n, at most the population).
+    """Sampler for RLAP-MOP (and RLAP-MOP on TD3): RLAP-SOP's space plus ``n_candidates``.
 
     :param trial: the Optuna trial
     :param n_actions: action dimension (for the noise object)
     :param n_envs: number of training envs (unused)
     :param additional_args: rl-zoo3's extra arguments (unused)
-    :return: keyword arguments for :class:`sb3_rlap.RLAP_MOP`
+    :return: keyword arguments for :class:`sb3_rlap.RLAP_MOP` or :class:`sb3_rlap.RLAP_MOP_TD3`
     """
-    raw = {**_sample_ddpg_space(trial), **_sample_planner_space(trial)}
-    # A fixed range below the smallest population (20): the search space stays static for TPE.
-    raw["n_candidates"] = trial.suggest_int("n_candidates", 1, 10)
+    raw = {**_sample_ddpg_space(trial), **_sample_mop_space(trial)}
     return _with_action_noise(convert_rlap_params(raw), n_actions)
 
 
-SAMPLERS = {"rlap_mop": sample_rlap_mop_params, "rlap_sop": sample_rlap_sop_params, "ddpg": sample_ddpg_baseline_params}
+def sample_rlap_mop_sac_params(
+    trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict[str, Any]
+) -> dict[str, Any]:
+    """Sampler for RLAP-MOP on SAC: rl-zoo3's SAC space (no action noise: SAC explores by its entropy), the
+    actor's lr and optimiser, and RLAP-MOP's planner space.
+
+    :param trial: the Optuna trial
+    :param n_actions: action dimension (unused)
+    :param n_envs: number of training envs (unused)
+    :param additional_args: rl-zoo3's extra arguments (unused)
+    :return: keyword arguments for :class:`sb3_rlap.RLAP_MOP_SAC`
+    """
+    return convert_rlap_params({**_sample_ddpg_space(trial, noise=False), **_sample_mop_space(trial)})
+
+
+def _sample_mop_space(trial: optuna.Trial) -> dict[str, Any]:
+    """The planner's space plus ``n_candidates`` (the paper's n)."""
+    # A fixed range below the smallest population (20): the search space stays static for TPE.
+    return {**_sample_planner_space(trial), "n_candidates": trial.suggest_int("n_candidates", 1, 10)}
+
+
+SAMPLERS = {
+    "rlap_mop": sample_rlap_mop_params,
+    "rlap_sop": sample_rlap_sop_params,
+    "rlap_mop_td3": sample_rlap_mop_params,
+    "rlap_mop_sac": sample_rlap_mop_sac_params,
+    "ddpg": sample_ddpg_baseline_params,
+}
 CONVERTERS = {name: convert_rlap_params for name in SAMPLERS}
 
 
@@ -277,7 +282,8 @@ def _update_everywhere(name: str, canonical: dict[str, Any], entries: dict[str, 
 
 # ------------------------------------------------------------------------------------ registration
 def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
-    """Register RLAP-SOP, RLAP-MOP and the DDPG baseline, their samplers, hyperparameter files and envs.
+    """Register RLAP-SOP, RLAP-MOP (on DDPG, TD3 and SAC) and the DDPG baseline, their samplers,
+    hyperparameter files and envs.
 
     Idempotent; affects the running process only. See the module docstring for what changes.
 
@@ -291,7 +297,7 @@ def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
         import rl_zoo3.hyperparams_opt
     except ImportError as error:
         raise ImportError(
-            f"sb3_rlap's rl-zoo3 integration needs rl-zoo3 and optuna: pip install 'sb3_rlap[zoo]' ({error})"
+            f"sb3_rlap's rl-zoo3 integration needs rl-zoo3 and optuna: pip install 'sb3_rlap[experiments]' ({error})"
         ) from error
 
     register_envs()
@@ -305,16 +311,17 @@ def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
     _update_everywhere(
         "HYPERPARAMS_CONVERTER", rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER, {k: CONVERTERS[k] for k in ours}
     )
-    _OUR_CONFIG_ALGOS.update(ours)
+    # SB3's own TD3 and SAC stay rl-zoo3's; only their entries for this package's envs come from our files.
+    _OUR_CONFIG_ALGOS.update(ours, baseline_algorithms())
     _patch_default_config(rl_zoo3.exp_manager.ExperimentManager)
 
 
 __all__ = [
     "convert_rlap_params",
     "default_config_file",
-    "linear_reward",
     "register_with_rl_zoo3",
     "sample_ddpg_baseline_params",
     "sample_rlap_mop_params",
+    "sample_rlap_mop_sac_params",
     "sample_rlap_sop_params",
 ]

@@ -7,6 +7,6 @@ Welch t-test marks), ``report`` (summary.json, curves.csv, table.md, curves.png)
 
 from __future__ import annotations
 
-from sb3_rlap.benchmark.cli import build_parser, main
+from sb3_rlap.experiments.benchmark.cli import build_parser, main
 
 __all__ = ["build_parser", "main"]

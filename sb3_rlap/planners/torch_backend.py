@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch as th
 
-from sb3_rlap.common.planners.base import (
+from sb3_rlap.planners.base import (
     WARM_START_FRACTION,
     WARM_START_NOISE,
     MultiObjectivePlanner,
@@ -83,7 +83,7 @@ class _Generation:
 class _TorchEvolution:
     """What the torch NSGA-II and GA share: per-state random streams and variation operators.
 
-    Mixed into a :class:`~sb3_rlap.common.planners.base.Planner`, whose ``population_size``,
+    Mixed into a :class:`~sb3_rlap.planners.base.Planner`, whose ``population_size``,
     ``n_generations`` and ``action_dim`` it uses.
     """
 

@@ -1,0 +1,82 @@
+"""RLAP's update on a DDPG or TD3 base: TD3's update (SB3's) plus the reward-model step and the MSD term."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch as th
+from stable_baselines3 import TD3
+from stable_baselines3.common.utils import polyak_update
+from torch.nn import functional as F
+
+from sb3_rlap.common.policies import RLAPPolicy
+from sb3_rlap.rlap.rlap import RLAP
+
+
+class TD3Updates(RLAP, TD3):
+    """The update of paper Algorithm 3 for SB3's ``DDPG`` (TD3 with one critic, no target noise, no
+    delay) and ``TD3``. The planner's Q-filter uses the first critic, the one the actor maximises."""
+
+    policy: RLAPPolicy
+    policy_aliases = {"MlpPolicy": RLAPPolicy}  # noqa: RUF012  (SB3 declares it a plain class attribute)
+
+    def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return self.critic.q1_forward(obs, actions).squeeze(-1)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        self._grow_msd_coef()
+        planned = self._planned_batch()
+
+        critic_losses, actor_losses, reward_losses, msd_losses = [], [], [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            discounts = data.discounts if data.discounts is not None else self.gamma
+
+            with th.no_grad():
+                next_actions = self.actor_target(data.next_observations)
+                if self.target_policy_noise > 0:  # DDPG has none: draw no random numbers for it
+                    noise = data.actions.clone().data.normal_(0, self.target_policy_noise)
+                    noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+                    next_actions = (next_actions + noise).clamp(-1, 1)
+                next_q = th.cat(self.critic_target(data.next_observations, next_actions), dim=1)
+                next_q, _ = th.min(next_q, dim=1, keepdim=True)
+                target_q = data.rewards + (1 - data.dones) * discounts * next_q
+            current_q = self.critic(data.observations, data.actions)
+            critic_loss: th.Tensor = sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
+            self._check_finite("critic loss", critic_loss)
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+            critic_losses.append(critic_loss.item())
+
+            reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
+
+            if self._n_updates % self.policy_delay == 0:
+                # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12), with one
+                # actor forward pass over the minibatch and the planned states together.
+                n_batch = len(data.observations)
+                actor_obs = data.observations if planned is None else th.cat([data.observations, planned[0]])
+                actor_actions = self.actor(actor_obs)
+                actor_loss = -self.critic.q1_forward(data.observations, actor_actions[:n_batch]).mean()
+                if planned is not None:
+                    term, msd = self._msd_term(actor_actions[n_batch:], planned[1])
+                    actor_loss = actor_loss + term
+                    msd_losses.append(msd)
+                self._check_finite("actor loss", actor_loss)
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor.optimizer.step()
+                actor_losses.append(actor_loss.item())
+
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if actor_losses:
+            self.logger.record("train/actor_loss", np.mean(actor_losses))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        self._record_rlap_losses(reward_losses, msd_losses)
