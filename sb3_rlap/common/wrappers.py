@@ -1,4 +1,5 @@
-"""Env wrappers: scalarising an MO-Gymnasium env the way RLAP reads it, and scaling observations by bounds."""
+"""Env wrappers: scalarising an MO-Gymnasium env the way RLAP reads it, scaling observations by bounds, and
+objectives that see the bounds."""
 
 from __future__ import annotations
 
@@ -93,3 +94,68 @@ class BoundsScaledObservation(gym.ObservationWrapper):
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         return ((observation - self.center) / self.scale).astype(self.observation_space.dtype)
+
+
+class BoundProximityObjectives(gym.Wrapper):
+    """Appends the paper's bound-proximity objectives to the reward vector, for planning only.
+
+    For each bounded dimension ``i`` of ``state_bounds`` the vector reward gains
+    ``exp(-10 |s'_i - c_i| / half_width_i)`` of the next state (centre ``c_i``, the paper's form of its
+    rewards), so that the planner can steer away from the bounds even where the env's own objectives
+    say nothing about them. The scalar reward, which the critic learns from, stays the env's own, bit
+    for bit. The vector is ``info["vector_reward"]``: the env's own objectives (its scalar reward for a
+    plain Gymnasium env; the vector an MO env scalarised by ``LinearReward`` wrote), then one objective
+    per bounded dimension. ``reward_space`` and ``state_bounds`` describe it for RLAP.
+
+    :param env: a Gymnasium env with a 1-D Box observation space (an MO-Gymnasium env: wrap it in
+        :class:`UnitLinearReward` first)
+    :param state_bounds: ``(2, obs_dim)`` low/high, ``+-inf`` for unbounded dimensions (default: the env's
+        ``state_bounds`` attribute); they need not end the episode
+    :param reward_key: the info key of the vector reward
+    """
+
+    def __init__(self, env: gym.Env, state_bounds: np.ndarray | list | None = None, reward_key: str = "vector_reward"):
+        super().__init__(env)
+        from sb3_rlap.common.danger_region import validate_state_bounds
+
+        space = env.observation_space
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"BoundProximityObjectives needs a 1-D Box observation space, got {space}")
+        if state_bounds is None:
+            try:
+                state_bounds = env.get_wrapper_attr("state_bounds")
+            except AttributeError as error:
+                raise ValueError(
+                    "BoundProximityObjectives needs bounds: pass state_bounds=[[low...], [high...]] (+-inf for "
+                    "unbounded dimensions) or give the env a state_bounds attribute"
+                ) from error
+        self.state_bounds = validate_state_bounds(state_bounds, space.shape[0])
+        self.reward_key = reward_key
+        bounded = np.isfinite(self.state_bounds).all(axis=0)
+        self.bounded_dims = np.flatnonzero(bounded)
+        low, high = self.state_bounds[:, self.bounded_dims]
+        self.center, self.half_width = (low + high) / 2.0, (high - low) / 2.0
+        try:
+            inner = env.get_wrapper_attr("reward_space")
+        except AttributeError:
+            inner = gym.spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32)
+        self.n_env_objectives = int(np.prod(inner.shape))
+        k = len(self.bounded_dims)
+        self.reward_space = gym.spaces.Box(
+            np.concatenate([inner.low.reshape(-1), np.zeros(k)]).astype(np.float32),
+            np.concatenate([inner.high.reshape(-1), np.ones(k)]).astype(np.float32),
+            dtype=np.float32,  # type: ignore[arg-type]
+        )
+        #: Indices of the objectives that only the planner and the reward model see.
+        self.planning_only_objectives = list(range(self.n_env_objectives, self.n_env_objectives + k))
+
+    def proximity(self, observation: np.ndarray) -> np.ndarray:
+        """The bound-proximity objectives of a state, one per bounded dimension."""
+        distance = np.abs(np.asarray(observation, dtype=np.float64)[self.bounded_dims] - self.center)
+        return np.exp(-10.0 * distance / self.half_width)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        own = np.asarray(info.get(self.reward_key, reward), dtype=np.float64).reshape(-1)
+        info[self.reward_key] = np.concatenate([own, self.proximity(observation)])
+        return observation, reward, terminated, truncated, info

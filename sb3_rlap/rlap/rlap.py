@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -30,19 +31,47 @@ from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import (
+    RewardTargets,
     check_reward_range,
-    reward_model_loss,
-    transform_rewards,
-    untransform_rewards,
+    resolve_targets,
     validate_reward_transform,
+    warn_unrepresentable,
 )
 from sb3_rlap.common.wrappers import UnitLinearReward
 from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
+
+#: A planned state's objective is "blind" when the model's predictions for PROBE_ACTIONS uniform actions
+#: spread less than BLIND_FRACTION of that objective's spread in the replay buffer (in the fitted space).
+PROBE_ACTIONS = 16
+BLIND_FRACTION = 1e-3
+#: The reward model's fit is scored on the newest transition of every FIT_EVERY-th train() call, before
+#: any gradient step has seen it (a held-back sample), over a window of the last FIT_WINDOW such rows.
+FIT_EVERY = 4
+FIT_WINDOW = 500
+#: Reward statistics are merged from the replay buffer every STATS_EVERY new transitions.
+STATS_EVERY = 32
 
 
 class NonFiniteLossError(RuntimeError, ValueError):
     """A loss became NaN or inf; raised before the optimizer step. (A ``ValueError`` too, so that
     rl-zoo3's tuning prunes such a trial instead of stopping the worker.)"""
+
+
+def spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman's rank correlation (average ranks for ties; NaN when either side is constant)."""
+
+    def ranks(x: np.ndarray) -> np.ndarray:
+        order = np.argsort(x, kind="stable")
+        ranked = np.empty(len(x))
+        ranked[order] = np.arange(len(x), dtype=float)
+        _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+        sums = np.bincount(inverse, weights=ranked)
+        return (sums / counts)[inverse]
+
+    ra, rb = ranks(np.asarray(a, dtype=float)), ranks(np.asarray(b, dtype=float))
+    if ra.std() == 0 or rb.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 def _has_linear_reward(env: gym.Env) -> bool:
@@ -88,7 +117,10 @@ class RLAP(SeparateActorLearningRate):
         (the paper's ``lambda_c``: 1e-3 for the cart-pole, 3e-4 for palpation)
     :param planned_batch_size: ``H``, the number of newest planned pairs in the MSD term
     :param planner_backend: ``"pymoo"`` (the default) or ``"torch"``
-    :param reward_transform: what the reward model is fitted to, see :mod:`sb3_rlap.common.reward_model`
+    :param reward_transform: what each objective of the reward model is fitted to: ``"auto"`` (log r where
+        an objective is declared ``>= 0`` and its rewards before the first fit are all ``> 0``, standardised
+        targets elsewhere), ``"log"``, ``"standardize"``, ``"none"`` (the paper's) or ``"sigmoid"``, for all
+        objectives or as a list with one per objective (see :mod:`sb3_rlap.common.reward_model`)
     :param reward_learning_rate: the reward model's learning rate (``None``: ``policy_kwargs``'s
         ``reward_learning_rate``, else the paper's Adam default 1e-3)
     :param warm_start: seed part of the planner's initial population with the policy's action
@@ -114,7 +146,7 @@ class RLAP(SeparateActorLearningRate):
         msd_coef_growth: float = 1e-3,
         planned_batch_size: int = 64,
         planner_backend: str = "pymoo",
-        reward_transform: str = "log",
+        reward_transform: str | list[str] = "auto",
         reward_learning_rate: float | None = None,
         warm_start: bool = False,
         policy_kwargs: dict[str, Any] | None = None,
@@ -176,7 +208,11 @@ class RLAP(SeparateActorLearningRate):
         self.planner_backend = planner_backend
         self.reward_transform = validate_reward_transform(reward_transform)
         self.warm_start = warm_start
-        # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG.
+        # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
+        # resolved from the first rewards and how far the reward statistics have read the buffer.
+        self.reward_targets: list[str] | None = None
+        self._stats_pos = 0
+        self._unrepresentable_warned: set[int] = set()
         self.current_msd_coef = msd_coef
         self._msd_episodes_seen = 0
         self.planned_pairs: PlannedPairsBuffer | None = None
@@ -186,6 +222,7 @@ class RLAP(SeparateActorLearningRate):
         self._reset_planner_stats()
         self.planner_fallbacks = 0
         self.nonfinite_reward_rows = 0
+        self.blind_warned: set[int] = set()
         self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
         if _init_setup_model:
             self._setup_model()
@@ -201,10 +238,6 @@ class RLAP(SeparateActorLearningRate):
 
     def _resolve_reward_dim(self) -> int:
         reward_space = self._resolve_from_env("reward_space")
-        if isinstance(reward_space, spaces.Box):
-            check_reward_range(
-                self.reward_transform, np.concatenate([reward_space.low, reward_space.high]), "the env's reward_space"
-            )
         if self.reward_dim is None:
             if reward_space is None:
                 raise ValueError(
@@ -212,6 +245,19 @@ class RLAP(SeparateActorLearningRate):
                     "reward_space (MO-Gymnasium) whose rewards are in info[reward_key] (wrap it in LinearReward)"
                 )
             self.reward_dim = int(np.prod(reward_space.shape))
+        self._declared_low = None
+        if isinstance(reward_space, spaces.Box) and int(np.prod(reward_space.shape)) == self.reward_dim:
+            low, high = reward_space.low.reshape(-1), reward_space.high.reshape(-1)
+            self._declared_low = low
+            for j, kind in enumerate(resolve_targets(self.reward_transform, self.reward_dim, low, None)):
+                check_reward_range(kind, np.array([low[j], high[j]]), f"the env's reward_space (objective {j})")
+                if kind == "log" and high[j] <= 0:
+                    raise ValueError(
+                        f"reward_transform 'log' fits log r, but objective {j}'s reward_space is [{low[j]:g}, "
+                        f"{high[j]:g}], never > 0: use 'auto' or 'standardize' for it"
+                    )
+        else:
+            resolve_targets(self.reward_transform, self.reward_dim, None, None)  # checks a list's length
         return self.reward_dim
 
     def _setup_model(self) -> None:
@@ -223,6 +269,7 @@ class RLAP(SeparateActorLearningRate):
                 f"bounds end an episode (e.g. gymnasium's FlattenObservation) and use 'MlpPolicy'."
             )
         m = self._resolve_reward_dim()
+        self._reset_planner_stats()
         weights = np.ones(m) if self.objective_weights is None else np.asarray(self.objective_weights, dtype=float)
         if weights.shape != (m,):
             raise ValueError(f"objective_weights must have one weight per objective, shape ({m},), got {weights.shape}")
@@ -252,9 +299,14 @@ class RLAP(SeparateActorLearningRate):
         self.inference_planner_rng = np.random.default_rng(None if self.seed is None else [self.seed, 1])
         self.planning_model = PlanningModel(
             predict_rewards=self.reward_model,
-            to_rewards=lambda values: untransform_rewards(values, self.reward_transform),
+            to_rewards=lambda values: self.targets().untransform(values),
             q_value=self._planning_q_value,
         )
+        probes = np.random.default_rng(0).uniform(-1.0, 1.0, size=(PROBE_ACTIONS, self.action_space.shape[0]))  # type: ignore[index]
+        self._probe_actions = th.as_tensor(probes, dtype=th.float32, device=self.device)
+        self._fit_window: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=FIT_WINDOW)
+        self._fit_calls = 0
+        self._targets: RewardTargets | None = None
 
     def _make_planner(self) -> Planner:
         """The variant's planner (SOP: GA on the weighted sum; MOP: NSGA-II and a selection rule)."""
@@ -272,6 +324,10 @@ class RLAP(SeparateActorLearningRate):
             "danger_region",
             "planning_model",
             "inference_planner_rng",
+            "_probe_actions",
+            "_fit_window",
+            "_declared_low",
+            "_targets",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -307,7 +363,12 @@ class RLAP(SeparateActorLearningRate):
         return obs
 
     def _plan(
-        self, obs: np.ndarray, raw_obs: np.ndarray, policy_actions: np.ndarray, rng: np.random.Generator
+        self,
+        obs: np.ndarray,
+        raw_obs: np.ndarray,
+        policy_actions: np.ndarray,
+        rng: np.random.Generator,
+        check_blind: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Scaled actions for ``obs`` in danger: the planner's, or the policy's where planning fails.
 
@@ -315,6 +376,7 @@ class RLAP(SeparateActorLearningRate):
         :param raw_obs: the same, raw
         :param policy_actions: the scaled actions to fall back to, ``(k, d)``
         :param rng: the stream the search draws from
+        :param check_blind: count (and warn once about) objectives the model cannot tell actions apart by
         :return: the actions, the rows that were planned, and the summed Pareto-set size of those
         """
         actions = policy_actions.copy()
@@ -327,6 +389,8 @@ class RLAP(SeparateActorLearningRate):
                 warm = th.as_tensor(policy_actions[finite], device=self.device) if self.warm_start else None
                 result = self.planner.plan(obs_tensor, self.planning_model, rng, warm)
                 predicted = self.reward_model(obs_tensor, th.as_tensor(result.actions, device=self.device))
+                if check_blind:
+                    self._count_blind(obs_tensor)
             valid = np.isfinite(result.actions).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
             rows = rows[valid]
             actions[rows] = result.actions[valid]
@@ -343,6 +407,30 @@ class RLAP(SeparateActorLearningRate):
             self.planner_fallbacks += n_fallbacks
         return actions, rows, pareto_total
 
+    def _count_blind(self, obs: th.Tensor) -> None:
+        """Count, per objective, the states at which the model's predictions for uniform probe actions spread
+        less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer; warn once per objective."""
+        targets = self.targets()
+        k, n_probe = len(obs), len(self._probe_actions)
+        values = self.reward_model(obs.repeat_interleave(n_probe, dim=0), self._probe_actions.repeat(k, 1))
+        spread = targets.spread_space(values).reshape(k, n_probe, -1).std(dim=1)
+        reference = targets.target_spread().to(spread.dtype)
+        blind = ((spread < BLIND_FRACTION * reference) & (reference > 0)).sum(dim=0).cpu().numpy()
+        self._blind_counts += blind
+        for j in np.flatnonzero(blind):
+            if j not in self.blind_warned:
+                self.blind_warned.add(int(j))
+                warnings.warn(
+                    f"RLAP's reward model is blind to objective {j}: at a planned state its predictions for "
+                    f"{n_probe} uniform actions spread less than {BLIND_FRACTION:g} of the objective's spread in the "
+                    "replay buffer, so the planner cannot rank actions by it. Likely causes: a reward_transform "
+                    "that cannot represent the objective (e.g. 'log' on rewards <= 0; try 'auto' or "
+                    "'standardize'), an objective the action does not change, or a model not yet trained. "
+                    f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once.",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
+
     def _sample_action(
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -357,7 +445,7 @@ class RLAP(SeparateActorLearningRate):
         if len(danger):
             start = time.perf_counter()
             planned, rows, pareto_total = self._plan(
-                obs[danger], raw_obs[danger], buffer_action[danger], self.planner_rng
+                obs[danger], raw_obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
             )
             buffer_action[danger] = planned
             action = self.policy.unscale_action(buffer_action)
@@ -422,14 +510,87 @@ class RLAP(SeparateActorLearningRate):
                 f"corrupted. Check the env for NaN/inf observations or rewards, or lower the learning rates."
             )
 
+    def targets(self) -> RewardTargets:
+        """The reward model's per-objective targets, ``auto`` resolved from the rewards stored so far (then
+        fixed and saved with the model; before any reward is stored, from the declared ``reward_space``)."""
+        if self._targets is not None:
+            return self._targets
+        if self.reward_targets is None:
+            size = self.replay_buffer.size() if getattr(self, "replay_buffer", None) is not None else 0
+            seen = self._buffer_rewards(0, size) if size else None
+            targets = resolve_targets(self.reward_transform, self.reward_dim or 1, self._declared_low, seen)
+            if not size:
+                return RewardTargets(targets, self.reward_model)
+            self.reward_targets = targets
+            if self.verbose >= 1:
+                print(f"RLAP reward-model targets per objective: {targets}")
+        self._targets = RewardTargets(self.reward_targets, self.reward_model)
+        return self._targets
+
+    def _buffer_rewards(self, start: int, stop: int) -> np.ndarray:
+        """Reward vectors of buffer rows ``start`` up to ``stop`` (modulo the buffer size), all envs, ``(k, m)``."""
+        rows = np.arange(start, stop) % self.replay_buffer.buffer_size
+        return self.replay_buffer.vector_rewards[rows].reshape(-1, self.replay_buffer.reward_dim)
+
+    def _prepare_reward_fit(self) -> None:
+        """Before a train() call's gradient steps: merge new rewards into the statistics, warn about rewards
+        the targets cannot represent, and score the model on the newest transition (not yet trained on)."""
+        targets = self.targets()
+        pos = self.replay_buffer.pos
+        pending = (pos - self._stats_pos) % self.replay_buffer.buffer_size
+        if pending >= STATS_EVERY or (pending and float(self.reward_model.reward_count) == 0):
+            new = self._buffer_rewards(self._stats_pos, self._stats_pos + pending)
+            new = new[np.isfinite(new).all(axis=1)]
+            if len(new):
+                self.reward_model.update_statistics(new)
+                warn_unrepresentable(targets.targets, new, self._unrepresentable_warned, f"info[{self.reward_key!r}]")
+                for j, kind in enumerate(targets.targets):
+                    check_reward_range(kind, new[:, j], f"info[{self.reward_key!r}] (objective {j})")
+            self._stats_pos = pos
+        self._fit_calls += 1
+        if self._fit_calls % FIT_EVERY == 0:
+            self._score_newest_transition(targets)
+
+    def _score_newest_transition(self, targets: RewardTargets) -> None:
+        row = (self.replay_buffer.pos - 1) % self.replay_buffer.buffer_size
+        obs = self.replay_buffer.observations[row]
+        if self._vec_normalize_env is not None:
+            obs = self._vec_normalize_env.normalize_obs(obs)
+        rewards = th.as_tensor(self.replay_buffer.vector_rewards[row], device=self.device)
+        if not th.isfinite(rewards).all():
+            return
+        with th.no_grad():
+            actions = th.as_tensor(self.replay_buffer.actions[row], device=self.device)
+            predicted = self.reward_model(th.as_tensor(obs, device=self.device), actions)
+            truth = targets.transform(rewards)
+        self._fit_window.append((predicted.cpu().numpy(), truth.cpu().numpy()))
+
+    def fit_quality(self) -> dict[str, float]:
+        """Per objective, R^2 and Spearman correlation of the reward model's predictions with the fitted
+        targets of held-back transitions (each scored before any gradient step saw it), over the last
+        ``FIT_WINDOW`` of them: ``rlap/fit_r2_obj{j}``, ``rlap/fit_spearman_obj{j}``."""
+        if len(self._fit_window) < 20:
+            return {}
+        predicted = np.concatenate([p for p, _ in self._fit_window])
+        truth = np.concatenate([t for _, t in self._fit_window])
+        stats: dict[str, float] = {}
+        for j in range(truth.shape[1]):
+            residual = float(((truth[:, j] - predicted[:, j]) ** 2).sum())
+            total = float(((truth[:, j] - truth[:, j].mean()) ** 2).sum())
+            stats[f"rlap/fit_r2_obj{j}"] = 1.0 - residual / total if total > 0 else float("nan")
+            stats[f"rlap/fit_spearman_obj{j}"] = spearman(predicted[:, j], truth[:, j])
+        return stats
+
     def _train_reward_model(self, data: VectorRewardReplayBufferSamples) -> float:
         """One regression step of the reward model on the (transformed) reward vectors of ``data``.
 
         Rows whose reward vector is NaN or inf are left out (counted, warned once) rather than fitted.
         """
-        targets = transform_rewards(data.vector_rewards, self.reward_transform)
+        targets_of = self.targets()
+        targets = targets_of.transform(data.vector_rewards)
         finite = th.isfinite(targets).all(dim=1)
         n_bad = int((~finite).sum())
+        observations, actions = data.observations, data.actions
         if n_bad:
             if self.nonfinite_reward_rows == 0:
                 warnings.warn(
@@ -441,11 +602,8 @@ class RLAP(SeparateActorLearningRate):
             self.nonfinite_reward_rows += n_bad
             if n_bad == len(finite):
                 return float("nan")
-        targets = targets[finite]
-        check_reward_range(self.reward_transform, targets, f"info[{self.reward_key!r}]")
-        loss = reward_model_loss(
-            self.reward_model(data.observations[finite], data.actions[finite]), targets, self.reward_transform
-        )
+            targets, observations, actions = targets[finite], observations[finite], actions[finite]
+        loss = targets_of.loss(self.reward_model(observations, actions), targets)
         self._check_finite("reward-model loss", loss)
         self.reward_model.optimizer.zero_grad()
         loss.backward()
@@ -469,6 +627,7 @@ class RLAP(SeparateActorLearningRate):
         self._planner_calls = 0
         self._planner_time = 0.0
         self._pareto_total = 0
+        self._blind_counts = np.zeros(self.reward_dim or 1, dtype=np.int64)
 
     def planner_stats(self) -> dict[str, float]:
         """Planner statistics since the last log dump (the ``rlap/*`` scalars)."""
@@ -482,6 +641,10 @@ class RLAP(SeparateActorLearningRate):
         }
         if isinstance(self.planner, MultiObjectivePlanner):
             stats["rlap/pareto_size"] = self._pareto_total / max(self._planned_steps, 1)
+        if self._planned_steps:
+            for j, count in enumerate(self._blind_counts):
+                stats[f"rlap/blind_fraction_obj{j}"] = float(count) / self._planned_steps
+        stats.update(self.fit_quality())
         return stats
 
     def dump_logs(self) -> None:

@@ -37,6 +37,7 @@ class SACUpdates(RLAP, SAC):
             optimizers.append(self.ent_coef_optimizer)
         self._update_learning_rate(optimizers)
         self._grow_msd_coef()
+        self._prepare_reward_fit()
         planned = self._planned_batch()
 
         ent_coef_losses, ent_coefs = [], []

@@ -26,6 +26,7 @@ class TD3Updates(RLAP, TD3):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         self._grow_msd_coef()
+        self._prepare_reward_fit()
         planned = self._planned_batch()
 
         critic_losses, actor_losses, reward_losses, msd_losses = [], [], [], []
