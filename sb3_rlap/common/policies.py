@@ -9,6 +9,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
 
 from sb3_rlap.common.reward_model import RewardModel
 
@@ -28,6 +29,9 @@ class RewardModelPolicy(BasePolicy):
 
     critic_kwargs: dict[str, Any]
     activation_fn: type[th.nn.Module]
+    actor: Any
+    critic: Any
+    _mode_modules: list[nn.Module] | None
 
     def __init__(
         self,
@@ -82,8 +86,25 @@ class RewardModelPolicy(BasePolicy):
         return data
 
     def set_training_mode(self, mode: bool) -> None:
-        super().set_training_mode(mode)
-        self.reward_model.set_training_mode(mode)
+        """As SB3's (the actor and the critic), plus the reward model.
+
+        SB3 switches modes at every ``predict()`` and ``train()`` call, and ``Module.train`` walks every
+        submodule through ``Module.__setattr__``: a sixth of a training step with these small networks.
+        Where no submodule overrides ``train``, the same flags are set directly on a cached module list.
+        """
+        owners = (self.actor, self.critic, self.reward_model)
+        if getattr(self, "_mode_owners", None) != tuple(map(id, owners)):
+            modules = [module for owner in owners for module in owner.modules()]
+            plain = all(type(module).train is nn.Module.train for module in modules)
+            self._mode_modules = modules if plain else None
+            self._mode_owners = tuple(map(id, owners))
+        if self._mode_modules is None:
+            super().set_training_mode(mode)
+            self.reward_model.set_training_mode(mode)
+            return
+        for module in self._mode_modules:
+            module.__dict__["training"] = mode
+        self.__dict__["training"] = mode
 
 
 class RLAPPolicy(RewardModelPolicy, TD3Policy):

@@ -6,7 +6,6 @@ models without rl-zoo3 (examples, the benchmark).
 
 from __future__ import annotations
 
-import importlib
 import os
 from typing import Any
 
@@ -55,11 +54,6 @@ def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[st
     raise KeyError(f"{path} has no entry for {env_id!r} and no 'default' entry")
 
 
-def _import(name: str) -> Any:
-    module, _, attr = name.rpartition(".")
-    return getattr(importlib.import_module(module), attr)
-
-
 def action_noise(noise_type: str | None, noise_std: float, action_dim: int) -> ActionNoise | None:
     """rl-zoo3's ``noise_type``/``noise_std`` as an SB3 action-noise object (``None``: no noise).
 
@@ -78,12 +72,16 @@ def action_noise(noise_type: str | None, noise_std: float, action_dim: int) -> A
 def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """Split an rl-zoo3 entry into the algorithm's keyword arguments and the rest.
 
-    Converts ``noise_type``/``noise_std`` to ``action_noise`` and evaluates ``policy_kwargs``
-    strings (with ``th``, ``nn`` and ``np`` in scope) as rl-zoo3 does.
+    Converts ``noise_type``/``noise_std`` to ``action_noise``, evaluates ``policy_kwargs`` strings (with
+    ``th``, ``nn`` and ``np`` in scope) and resolves ``env_wrapper`` (a name, a ``{name: kwargs}`` dict or a
+    list of them) with rl-zoo3's own ``get_wrapper_class`` and schedule strings with its own preprocessing.
 
     :return: ``(kwargs, extra)`` where ``extra`` holds ``n_timesteps``, ``policy`` and ``env_wrapper``
     """
-    params = dict(hyperparams)
+    from rl_zoo3.exp_manager import ExperimentManager
+    from rl_zoo3.utils import get_wrapper_class
+
+    params = ExperimentManager._preprocess_schedules(dict(hyperparams))
     extra: dict[str, Any] = {
         key: params.pop(key) for key in ("n_timesteps", "policy", "env_wrapper", "n_envs") if key in params
     }
@@ -92,6 +90,6 @@ def model_kwargs(hyperparams: dict[str, Any], action_dim: int) -> tuple[dict[str
         params["action_noise"] = action_noise(noise_type, noise_std, action_dim)
     if isinstance(params.get("policy_kwargs"), str):
         params["policy_kwargs"] = eval(params["policy_kwargs"], {"th": th, "nn": th.nn, "np": np, "dict": dict})
-    if "env_wrapper" in extra and isinstance(extra["env_wrapper"], str):
-        extra["env_wrapper"] = _import(extra["env_wrapper"])
+    if "env_wrapper" in extra:
+        extra["env_wrapper"] = get_wrapper_class(extra)
     return params, extra
