@@ -20,7 +20,7 @@ from sb3_rlap.experiments.benchmark.evaluation import evaluate, max_discounted_r
 from sb3_rlap.experiments.benchmark.report import build_summary, render_table
 from sb3_rlap.experiments.benchmark.runner import code_digest
 from sb3_rlap.experiments.benchmark.settings import parse_set, resolve_hyperparams
-from sb3_rlap.experiments.benchmark.stats import compare, mark, mean_std, welch
+from sb3_rlap.experiments.benchmark.stats import cohens_d, compare, mark, mean_std, welch
 
 ENV = "sb3_rlap/MOCartPole-v0"
 CHEAP_PLANNER = ["--set", "n_generations=3", "--set", "population_size=8"]
@@ -47,6 +47,15 @@ def test_marks_on_clear_cases() -> None:
     assert compare([1.0, 1.0, 1.0], [0.0, 0.0, 0.0]).mark == "+"  # no spread at all: scipy alone says NaN
     assert compare([0.0, 0.0], [0.0, 0.0]).p == 1.0
     assert compare([1.0], [0.0, 1.0]).mark == ""  # undefined with one run
+    # Failures: lower is better, so fewer failures of the reference is a "+".
+    assert compare(low, high, higher_is_better=False).mark == "+"
+
+
+def test_cohens_d_is_the_difference_over_the_pooled_std() -> None:
+    a, b = [1.0, 2.0, 3.0], [3.0, 4.0, 5.0]  # both sample stds 1
+    assert cohens_d(a, b) == pytest.approx(-2.0)
+    assert compare(b, a).d == pytest.approx(2.0)
+    assert cohens_d([1.0, 1.0], [1.0, 1.0]) == 0.0 and math.isnan(cohens_d([1.0], [2.0, 3.0]))
 
 
 def test_mean_std_is_the_papers_sample_std() -> None:
@@ -162,7 +171,13 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
         entry = summary["algorithms"][algo]
         assert entry["seeds"] == [0, 1] and len(entry["final"]["ER"]) == 2 and len(entry["final"]["SR"]) == 2
         assert all(seconds > 0 for seconds in entry["final"]["wall_seconds"])
+        for seed, row in entry["per_seed"].items():  # training-time safety: episodes ended by a bound
+            record = json.loads((out / "runs" / f"{algo}_seed{seed}.json").read_text())
+            assert row["training_failures"] == record["train_stats"]["training_failures"] >= 1  # 300 steps
+            assert row["failures_per_1000_steps"] == pytest.approx(1000 * row["training_failures"] / 300)
+            assert row["training_failures"] <= row["training_episodes"]
     assert summary["comparisons"]["ER"]["ddpg"]["mark"] in "+=-"
+    assert "d" in summary["comparisons"]["ER"]["ddpg"] and summary["comparisons"]["failures_per_1000_steps"]["ddpg"]
     assert summary["algorithms"]["rlap_mop"]["hyperparams"]["n_generations"] == 3
 
     with open(out / "curves.csv") as file:
@@ -175,7 +190,7 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     table = (out / "table.md").read_text()
     ddpg_row = next(line for line in table.splitlines() if line.startswith("| DDPG"))
     assert ddpg_row.count(" = ") + ddpg_row.count(" + ") + ddpg_row.count(" - ") >= 2  # ER and SR marks
-    assert "ER / max" in table and "ER (plan)" in table
+    assert "ER / max" in table and "ER (plan)" in table and "d (ER)" in table and "failures / 1000 steps" in table
     assert (out / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / "curves.png").stat().st_size > 1000
     assert (out / "command.txt").read_text().strip() == summary["settings"]["command"]
 

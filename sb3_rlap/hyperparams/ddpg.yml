@@ -30,6 +30,15 @@ sb3_rlap/mo-cartpole-v0:
   <<: *cartpole
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
 
+# v1 (docs/calibration.md): the same settings; the env's unstated constants were calibrated to the
+# paper's DDPG level.
+sb3_rlap/MOCartPole-v1:
+  <<: *cartpole
+
+sb3_rlap/mo-cartpole-v1:
+  <<: *cartpole
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward
+
 sb3_rlap/Palpation-v0: &palpation
   n_timesteps: 10000
   policy: 'MlpPolicy'

@@ -17,3 +17,12 @@ sb3_rlap/MOCartPole-v0: &cartpole
 sb3_rlap/mo-cartpole-v0:
   <<: *cartpole
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
+
+# v1 (docs/calibration.md): the same settings; the env's unstated constants were calibrated to the
+# paper's DDPG level.
+sb3_rlap/MOCartPole-v1:
+  <<: *cartpole
+
+sb3_rlap/mo-cartpole-v1:
+  <<: *cartpole
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward

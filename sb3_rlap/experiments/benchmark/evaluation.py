@@ -136,6 +136,8 @@ class BenchmarkEvalCallback(BaseCallback):
         self.curve: list[dict[str, Any]] = []
         self.eval_seconds = 0.0
         self._next_eval = 0
+        self.training_episodes = 0
+        self.training_failures = 0
 
     def evaluate_now(self) -> dict[str, Any]:
         """Evaluate the current policy and append the row to ``curve``."""
@@ -162,8 +164,23 @@ class BenchmarkEvalCallback(BaseCallback):
                 self._next_eval += self.eval_freq
 
     def _on_step(self) -> bool:
+        # A training episode ended by a bound: terminated (not truncated by the time limit), not a success.
+        for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+            if done:
+                self.training_episodes += 1
+                if not info.get("TimeLimit.truncated", False) and not info.get("is_success", False):
+                    self.training_failures += 1
         self._evaluate_due()
         return True
+
+    def training_safety(self) -> dict[str, float]:
+        """Training episodes, those ended by a bound, and those per 1000 training steps."""
+        steps = max(int(self.model.num_timesteps), 1)
+        return {
+            "training_episodes": self.training_episodes,
+            "training_failures": self.training_failures,
+            "failures_per_1000_steps": 1000.0 * self.training_failures / steps,
+        }
 
     def _on_training_end(self) -> None:
         if not self.curve or self.curve[-1]["step"] != self.model.num_timesteps:

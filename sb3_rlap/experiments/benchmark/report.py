@@ -24,6 +24,9 @@ from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REF
 from sb3_rlap.experiments.benchmark.stats import ALPHA, compare, mean_std
 
 TESTED_METRICS = ("ER", "SR")
+# Training-time safety (the paper's motivation): episodes ended by a bound, per 1000 training steps.
+FAILURES = "failures_per_1000_steps"
+LOWER_IS_BETTER = {FAILURES}
 TIMING_KEYS = ("wall_seconds", "train_seconds", "eval_seconds")
 COLORS = {
     "ddpg": "tab:blue",
@@ -97,7 +100,7 @@ def build_summary(
             row.update({key: record[key] for key in TIMING_KEYS})
             row.update(record.get("train_stats", {}))
             per_seed[str(seed)] = row
-        columns = [*metrics, *(["ER_fraction"] if max_er else []), *TIMING_KEYS]
+        columns = [*metrics, *(["ER_fraction"] if max_er else []), *TIMING_KEYS, FAILURES, "training_failures"]
         final = {key: [_float(per_seed[str(seed)].get(key)) for seed in finished] for key in columns}
         stats = {key: mean_std(values) for key, values in final.items()}
         summary["algorithms"][algo] = {
@@ -115,14 +118,22 @@ def build_summary(
         last = lines[-1] if lines else ""
         summary["failed"].append({"run": name, "error": last, "traceback": f"runs/{name}.error.txt"})
     comparisons: dict[str, Any] = {"reference": REFERENCE_ALGO, "alpha": ALPHA}
-    for metric in TESTED_METRICS:
+    for metric in (*TESTED_METRICS, FAILURES):
         comparisons[metric] = {}
         for algo, entry in summary["algorithms"].items():
             reference = summary["algorithms"].get(REFERENCE_OF.get(algo, ""))
             if reference is None or not reference["seeds"] or not entry["seeds"]:
                 continue
-            result = compare(reference["final"][metric], entry["final"][metric])
-            comparisons[metric][algo] = {"t": result.t, "p": result.p, "mark": result.mark, "vs": REFERENCE_OF[algo]}
+            result = compare(
+                reference["final"][metric], entry["final"][metric], higher_is_better=metric not in LOWER_IS_BETTER
+            )
+            comparisons[metric][algo] = {
+                "t": result.t,
+                "p": result.p,
+                "d": result.d,
+                "mark": result.mark,
+                "vs": REFERENCE_OF[algo],
+            }
     summary["comparisons"] = comparisons
     return _clean(summary)
 
@@ -168,9 +179,10 @@ def render_table(summary: dict[str, Any]) -> str:
         "significantly worse.",
         "",
     ]
-    header = ["algorithm", "runs", "ER", "p (ER)", *(["ER / max"] if max_er else []), "SR", "p (SR)"]
+    header = ["algorithm", "runs", "ER", "p (ER)", "d (ER)", *(["ER / max"] if max_er else []), "SR", "p (SR)"]
     if eval_plan:
         header += ["ER (plan)", "SR (plan)"]
+    header += ["failures / 1000 steps", "p (failures)", "failures in training"]
     header.append("wall s / run")
     lines.append("| " + " | ".join(header) + " |")
     lines.append("|" + "|".join("---:" if name in ("runs", "wall s / run") else "---" for name in header) + "|")
@@ -183,12 +195,27 @@ def render_table(summary: dict[str, Any]) -> str:
             test = comparisons.get(metric, {}).get(algo)
             mark = f" {test['mark']}" if test and test["mark"] else ""
             cells += [_mean_std_cell(entry, metric) + mark, _fmt(test["p"], ".2g") if test else "—"]
-            if metric == "ER" and max_er:
-                cells.append(_mean_std_cell(entry, "ER_fraction"))
+            if metric == "ER":
+                cells.append(_fmt(test.get("d"), ".2f") if test else "—")
+                if max_er:
+                    cells.append(_mean_std_cell(entry, "ER_fraction"))
         if eval_plan:
             cells += [_mean_std_cell(entry, f"ER{PLAN_SUFFIX}"), _mean_std_cell(entry, f"SR{PLAN_SUFFIX}")]
+        test = comparisons.get(FAILURES, {}).get(algo)
+        mark = f" {test['mark']}" if test and test["mark"] else ""
+        cells += [
+            _mean_std_cell(entry, FAILURES) + mark,
+            _fmt(test["p"], ".2g") if test else "—",
+            _mean_std_cell(entry, "training_failures"),
+        ]
         cells.append(_fmt(entry["mean"].get("wall_seconds")))
         lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "d (ER): Cohen's d of the RLAP-MOP over the row's algorithm. Failures: training episodes ended by a bound "
+        "(terminated, not a success), per 1000 training steps and in total; for them `+` means the RLAP-MOP "
+        "failed significantly less.",
+    ]
     if eval_plan:
         lines += ["", "ER (plan), SR (plan): the same policy acting with RLAP's planner in the dangerous region."]
     if summary.get("failed"):

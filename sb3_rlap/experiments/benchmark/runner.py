@@ -155,6 +155,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         "episodes": int(model._episode_num),
         # SB3's Monitor record of the last (up to) 100 training episodes, exploration and planning included.
         "last_episodes_mean_length": float(np.mean([info["l"] for info in model.ep_info_buffer or [{"l": np.nan}]])),
+        **callback.training_safety(),
     }
     if isinstance(model, RLAP):
         train_stats.update(

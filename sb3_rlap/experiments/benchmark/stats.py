@@ -54,16 +54,35 @@ def mark(t: float, p: float, alpha: float = ALPHA) -> str:
     return "="
 
 
+def cohens_d(a: Sequence[float], b: Sequence[float]) -> float:
+    """Cohen's d of ``a`` over ``b``: the difference of means over the root mean of the two sample
+    variances (NaN left out; NaN when undefined, 0 for equal constants)."""
+    x, y = (np.asarray(v, dtype=float) for v in (a, b))
+    x, y = x[~np.isnan(x)], y[~np.isnan(y)]
+    if x.size < 2 or y.size < 2:
+        return math.nan
+    pooled = math.sqrt((x.var(ddof=1) + y.var(ddof=1)) / 2.0)
+    diff = float(x.mean() - y.mean())
+    if pooled == 0:
+        return 0.0 if diff == 0 else math.copysign(math.inf, diff)
+    return diff / pooled
+
+
 @dataclass(frozen=True)
 class Comparison:
-    """A Welch test of the reference against another algorithm on one metric."""
+    """A Welch test of the reference against another algorithm on one metric, and the effect size."""
 
     t: float
     p: float
     mark: str
+    d: float
 
 
-def compare(reference: Sequence[float], other: Sequence[float], alpha: float = ALPHA) -> Comparison:
-    """Test ``reference`` against ``other`` and mark the result from the reference's side."""
+def compare(
+    reference: Sequence[float], other: Sequence[float], alpha: float = ALPHA, higher_is_better: bool = True
+) -> Comparison:
+    """Test ``reference`` against ``other`` and mark the result from the reference's side (for a metric where
+    lower is better, such as failures, ``+`` still means the reference is better). ``d`` is Cohen's d of the
+    reference over the other, in the metric's own direction."""
     t, p = welch(reference, other)
-    return Comparison(t, p, mark(t, p, alpha))
+    return Comparison(t, p, mark(t if higher_is_better else -t, p, alpha), cohens_d(reference, other))
