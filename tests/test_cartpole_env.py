@@ -6,6 +6,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env
 
@@ -30,10 +31,12 @@ def rollout(env: gym.Env, policy, seed: int) -> tuple[float, int, dict]:
             return discounted, steps, info
 
 
-def test_sb3_form_passes_sb3_checker_without_warnings():
+@pytest.mark.parametrize("env_id", ["sb3_rlap/MOCartPole-v0", "sb3_rlap/MOCartPole-v1"])
+def test_sb3_form_passes_sb3_checker_without_warnings(env_id):
+    env = gym.make(env_id)  # (making v0 warns that v1 exists: gymnasium's note, not the env's)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        check_env(gym.make("sb3_rlap/MOCartPole-v0"))
+        check_env(env)
 
 
 def test_gymnasium_checker_on_the_sb3_form():

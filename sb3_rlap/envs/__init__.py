@@ -28,6 +28,7 @@ def make_scalarized(entry_point: str) -> Callable[..., gym.Env]:
 
 _TASKS = {
     "MOCartPole-v0": ("mo-cartpole-v0", "sb3_rlap.envs.cartpole:MOCartPoleEnv"),
+    "MOCartPole-v1": ("mo-cartpole-v1", "sb3_rlap.envs.cartpole:MOCartPoleV1Env"),
     "Palpation-v0": ("mo-palpation-v0", "sb3_rlap.envs.palpation:MOPalpationEnv"),
 }
 

@@ -36,6 +36,11 @@ The largest discounted return (``gamma = 0.99``, 200 steps, both rewards 1) is a
 This class is the MO-Gymnasium form (vector reward, ``reward_space``); ``sb3_rlap/MOCartPole-v0``
 wraps it in MO-Gymnasium's ``LinearReward`` (scalar ``r_p + r_c``, vector in
 ``info["vector_reward"]``) so that Stable-Baselines3 trains on it directly.
+
+The constants above are v0's, kept for continuity with its committed results. ``MOCartPole-v1``
+(:class:`MOCartPoleV1Env`, the same class with other defaults) bounds all four states, the velocities for
+RLAP's dangerous region only, and re-chooses the force limit, control period and initial spread so that the
+paper's DDPG baseline reaches the paper's DDPG level (``docs/calibration.md``).
 """
 
 from __future__ import annotations
@@ -57,6 +62,10 @@ class MOCartPoleEnv(gym.Env):
     :param max_steps: episode length counted as success
     :param init_noise: half-width of the uniform initial-state distribution (every variable)
     :param render_mode: ``None`` or ``"rgb_array"``
+    :param bound_theta_dot: pole angular-velocity bound in rad/s, ``None`` for unbounded (v0); it enters
+        ``state_bounds`` (RLAP's dangerous region) only and never ends the episode
+    :param bound_x_dot: cart-velocity bound in m/s, ``None`` for unbounded (v0); danger only, like
+        ``bound_theta_dot``
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012
@@ -78,10 +87,14 @@ class MOCartPoleEnv(gym.Env):
         max_steps: int = 200,
         init_noise: float = 0.05,
         render_mode: str | None = None,
+        bound_theta_dot: float | None = None,
+        bound_x_dot: float | None = None,
     ) -> None:
         super().__init__()
         if bound_theta <= 0 or bound_x <= 0 or max_force <= 0 or dt <= 0 or max_steps < 1:
             raise ValueError("bound_theta, bound_x, max_force and dt must be > 0 and max_steps >= 1")
+        if any(bound is not None and not bound > 0 for bound in (bound_theta_dot, bound_x_dot)):
+            raise ValueError("bound_theta_dot and bound_x_dot must be None (unbounded) or > 0")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.bound_theta = float(bound_theta)
@@ -91,6 +104,8 @@ class MOCartPoleEnv(gym.Env):
         self.max_steps = int(max_steps)
         self.init_noise = float(init_noise)
         self.render_mode = render_mode
+        self.bound_theta_dot = np.inf if bound_theta_dot is None else float(bound_theta_dot)
+        self.bound_x_dot = np.inf if bound_x_dot is None else float(bound_x_dot)
         self.pole_inertia = self.pole_mass * self.pole_half_length**2 / 3.0
 
         # Generous finite limits: an episode ends long before the state could reach them.
@@ -99,10 +114,10 @@ class MOCartPoleEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.reward_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
         self.reward_dim = 2
-        # Physical limits whose crossing ends the episode: RLAP plans near them.
-        self.state_bounds = np.array(
-            [[-self.bound_theta, -np.inf, -self.bound_x, -np.inf], [self.bound_theta, np.inf, self.bound_x, np.inf]]
-        )
+        # RLAP plans near these bounds. Crossing theta's or x's ends the episode; the velocity bounds
+        # (infinite in v0) only widen the dangerous region.
+        high_bounds = np.array([self.bound_theta, self.bound_theta_dot, self.bound_x, self.bound_x_dot])
+        self.state_bounds = np.array([-high_bounds, high_bounds])
         self.state = np.zeros(4)
         self.steps = 0
 
@@ -151,6 +166,60 @@ class MOCartPoleEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         return _draw_cartpole(self.state, self.bound_x, self.pole_half_length)
+
+
+class MOCartPoleV1Env(MOCartPoleEnv):
+    """MOCartPole-v1: v0's physics, rewards and termination; bounds on all four states; recalibrated constants.
+
+    Registered as ``sb3_rlap/mo-cartpole-v1`` (this class) and ``sb3_rlap/MOCartPole-v1`` (scalarised). Only
+    constructor defaults differ from :class:`MOCartPoleEnv` (v0); every argument can still be overridden.
+    The constants the paper does not give were re-chosen (issue 12, SPEC section 3, ``docs/calibration.md``,
+    search script ``benchmarks/calibration/calibrate_cartpole.py``):
+
+    - ``max_force = 80 N`` (v0: 30 N), ``dt = 0.01 s`` (100 Hz, RK4; v0: 0.02 s) and ``init_noise = 0.02``
+      (initial state uniform in +-0.02 rad, rad/s, m, m/s; v0: 0.05). Calibrated with DDPG runs only, never
+      RLAP's: the paper's DDPG baseline (the ``sb3_rlap/MOCartPole-v0`` entry of ``hyperparams/ddpg.yml``,
+      6000 steps) reaches SR ~0 on v0 where the paper reports 0.98. The force limit is the main lever
+      but not enough alone (70 and 80 N: SR 0.64 and 0.66 over 10 seeds); with the faster control period
+      and the smaller initial spread added, DDPG reaches SR 0.92 (std 0.17), ER 117 (std 14) over 10 seeds
+      (paper: SR 0.98, ER 91.6; ``docs/calibration.md`` has the search and the numbers). 80 N is about 2.3
+      times the weight of cart and pole together (3.53 kg) and against the cart's viscous friction of
+      22.9 N/(m/s) holds the cart at about 3.5 m/s: a strong but plausible motor-driven lab cart; 100 Hz
+      is an ordinary control rate. An episode of 200 steps now lasts 2 s.
+    - ``bound_theta_dot = 2.5 rad/s`` and ``bound_x_dot = 1.1 m/s``: danger-only bounds. They enter
+      ``state_bounds`` (so RLAP plans beyond 80 % of them, as the paper bounds every state), never the
+      termination, which stays ``|theta| > bound_theta`` or ``|x| > bound_x``. Chosen by recoverability,
+      not by any learning result: on a grid (0.25 rad/s and 0.1 m/s steps), the largest bound B such that
+      a saturated LQR (force limited to 80 N) still balances for a full 200-step episode at least 80 % of 400
+      states with that velocity at +-0.8 B, theta and x uniform in 80 % of their bounds and the other
+      velocity in +-0.02 (2.5 rad/s: 87 % saved, 2.75: 79 %; 1.1 m/s: 84 %, 1.2: 76 %).
+    - Unchanged from v0: ``bound_theta = 0.3 rad``, ``bound_x = 0.8 m`` (termination), ``max_steps = 200``
+      (success), the rewards, and the paper's masses, length and frictions.
+    """
+
+    def __init__(
+        self,
+        bound_theta: float = 0.3,
+        bound_x: float = 0.8,
+        max_force: float = 80.0,
+        dt: float = 0.01,
+        max_steps: int = 200,
+        init_noise: float = 0.02,
+        render_mode: str | None = None,
+        bound_theta_dot: float | None = 2.5,
+        bound_x_dot: float | None = 1.1,
+    ) -> None:
+        super().__init__(
+            bound_theta=bound_theta,
+            bound_x=bound_x,
+            max_force=max_force,
+            dt=dt,
+            max_steps=max_steps,
+            init_noise=init_noise,
+            render_mode=render_mode,
+            bound_theta_dot=bound_theta_dot,
+            bound_x_dot=bound_x_dot,
+        )
 
 
 def random_transitions(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

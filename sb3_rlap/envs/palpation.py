@@ -188,6 +188,10 @@ class MOPalpationEnv(gym.Env):
     :param position_noise: half-width of the uniform reset noise on the tip position, in metres
     :param angle_noise: half-width of the uniform reset noise on roll, pitch and yaw, in radians
     :param render_mode: ``None`` or ``"rgb_array"``
+    :param max_lateral_speed: TCP speed along the target's x and y axes for ``|action| = 1``, in m/s; ``None``
+        (default): ``max_linear_speed`` on all three axes
+    :param obs_scale: observation = SI state times this, per dimension (default :data:`OBS_SCALE`: millimetres
+        and degrees); ``state_bounds`` and the observation space are in the same units
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (as gym.Env)
@@ -230,6 +234,8 @@ class MOPalpationEnv(gym.Env):
         position_noise: float = 0.001,
         angle_noise: float = 0.05,
         render_mode: str | None = None,
+        obs_scale: np.ndarray | list[float] | None = None,
+        max_lateral_speed: float | None = None,
     ) -> None:
         super().__init__()
         positive = {
@@ -272,7 +278,13 @@ class MOPalpationEnv(gym.Env):
         self.position_noise = float(position_noise)
         self.angle_noise = float(angle_noise)
         self.render_mode = render_mode
-        speeds = [max_linear_speed] * 3 + [max_angular_speed] * 3 + [max_cable_speed]
+        self.obs_scale = OBS_SCALE.copy() if obs_scale is None else np.asarray(obs_scale, dtype=float).reshape(7)
+        if not np.all(np.isfinite(self.obs_scale) & (self.obs_scale > 0)):
+            raise ValueError(f"obs_scale must be 7 finite numbers > 0, got {obs_scale!r}")
+        lateral_speed = max_linear_speed if max_lateral_speed is None else max_lateral_speed
+        if not (np.isfinite(lateral_speed) and lateral_speed > 0):
+            raise ValueError(f"max_lateral_speed must be None or a finite number > 0, got {max_lateral_speed!r}")
+        speeds = [lateral_speed] * 2 + [max_linear_speed] + [max_angular_speed] * 3 + [max_cable_speed]
         self.max_velocities = np.array(speeds, dtype=float)
 
         e_star = self.tissue_modulus / (1.0 - self.tissue_poisson**2)
@@ -287,7 +299,7 @@ class MOPalpationEnv(gym.Env):
                 [self.workspace_lateral] * 2 + [self.workspace_ceiling] + [math.pi / 2] * 3 + [0.0],
             ]
         )
-        self._obs_bounds = (self.workspace * OBS_SCALE).astype(np.float32)
+        self._obs_bounds = (self.workspace * self.obs_scale).astype(np.float32)
         self.observation_space = spaces.Box(self._obs_bounds[0], self._obs_bounds[1], dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32)
         self.reward_space = spaces.Box(
@@ -295,8 +307,8 @@ class MOPalpationEnv(gym.Env):
         )
         self.reward_dim = 4
         # Dangerous region for RLAP, in observation units (see the module docstring).
-        bn, ba = self.bound_normal * OBS_SCALE[0], self.bound_angle * OBS_SCALE[3]
-        high = np.array([bn, bn, np.inf, ba, ba, np.inf, np.inf])
+        bn, ba = self.bound_normal * self.obs_scale[:2], self.bound_angle * self.obs_scale[3:5]
+        high = np.array([bn[0], bn[1], np.inf, ba[0], ba[1], np.inf, np.inf])
         self.state_bounds = np.stack([-high, high])
         self.state = np.zeros(7)
         self.steps = 0
@@ -404,11 +416,11 @@ class MOPalpationEnv(gym.Env):
         }
 
     def state_from_obs(self, obs: np.ndarray) -> np.ndarray:
-        """SI state ``(m, rad)`` from an observation ``(mm, deg)``."""
-        return np.asarray(obs, dtype=float) / OBS_SCALE
+        """SI state ``(m, rad)`` from an observation (by default ``(mm, deg)``; see ``obs_scale``)."""
+        return np.asarray(obs, dtype=float) / self.obs_scale
 
     def _obs(self) -> np.ndarray:
-        obs = (self.state * OBS_SCALE).astype(np.float32)
+        obs = (self.state * self.obs_scale).astype(np.float32)
         return np.clip(obs, self._obs_bounds[0], self._obs_bounds[1])
 
     def _info(self, quantities: dict[str, Any]) -> dict[str, Any]:
