@@ -1,26 +1,29 @@
-"""Planner speed: pymoo vs the torch backend (and EvoX as a peer), per plan and end to end.
+"""Planner speed: the cost of a plan in units of one SB3 DDPG step, and RLAP's training cost over DDPG.
 
-Prints, from one run on one machine:
+Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads(1)``):
 
-1. milliseconds per plan of NSGA-II (population 50, 20 generations) for batches of 1, 4 and 16
-   dangerous cart-pole states, pymoo planning them one after another and torch in one batched
-   search, with the speed-ups per state; EvoX 1.x's torch ``NSGA2`` at batch 1 on the same problem
-   (skipped when ``evox`` is not installed: it is not a dependency); the CUDA batch-256 figure
-   when CUDA is available;
-2. the torch backend's tensor operations per generation (kernels and views, the reward model's
-   own excluded);
-3. the end-to-end wall time of RLAP-MOP training on ``sb3_rlap/MOCartPole-v0`` with each backend
-   divided by the DDPG baseline's (``RLAP_MOP(..., planning=False, msd_coef=0.0)``: the same
-   networks, no planner, no MSD term), same steps, settings and seed.
+1. end to end, on ``sb3_rlap/MOCartPole-v0`` (same steps, seed 0, ``net_arch=[50]``,
+   ``learning_starts=200``, ``NormalActionNoise(0, 0.1)``, every other argument SB3's default):
+   the ``learn`` wall time of SB3's own ``DDPG`` and of RLAP-MOP and RLAP-SOP with each planner
+   backend, each over DDPG's, the planned fraction of the steps, the time inside the planner and
+   the DDPG step time (``learn`` wall time / steps), the unit of everything below;
+2. milliseconds per plan (population 50, 20 generations) in DDPG steps: torch NSGA-II at batch 1
+   with a ``[50]`` and with SB3's default ``[400, 300]`` reward model and critic, pymoo NSGA-II at
+   batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
+   the CUDA figures (batch 1, 16 and 256) when CUDA is available;
+3. the torch backend's tensor operations per generation (kernels and views, the reward model's
+   own excluded).
 
-The problem is the one RLAP plans on: a reward model with RLAP's default architecture (one hidden
-layer of 50 units) fitted to the log rewards of random cart-pole transitions, at states of the
-dangerous region, with a critic of the same shape for the final selection. Everything runs on one
-thread (``torch.set_num_threads(1)``); times are wall-clock medians of interleaved repeats.
+The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
+rewards of random cart-pole transitions, at states of the dangerous region, with a critic of the
+same shape for the final selection. Machine speed varies from hour to hour; ratios taken in the
+same process do not (much), so the plan table is in units of the DDPG step measured in the same run.
 
 Usage::
 
-    python benchmarks/planner_speed.py [--steps 3000] [--skip-e2e] [--repeats 7]
+    python benchmarks/planner_speed.py [--steps 4000] [--skip-e2e] [--repeats 15] [--profile]
+
+``--profile`` instead prints the top cProfile entries (by internal time) of an RLAP-MOP (torch) run.
 """
 
 from __future__ import annotations
@@ -38,26 +41,36 @@ import torch as th
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
-from sb3_rlap.planners import PlanningModel, make_mop_planner
+from sb3_rlap.planners import Planner, PlanningModel, make_mop_planner, make_sop_planner
 
 POPULATION, GENERATIONS = 50, 20
-BATCHES = (1, 4, 16)
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
 VIEW_OPS = {"alias", "as_strided", "expand", "permute", "reshape", "select", "slice", "split", "squeeze", "t"}
 VIEW_OPS |= {"transpose", "unbind", "unsqueeze", "view", "_unsafe_view", "split_with_sizes", "detach"}
 
 
-def cartpole_problem(n_states: int = 256, seed: int = 0, device: str = "cpu") -> tuple[PlanningModel, th.Tensor]:
-    """A fitted cart-pole reward model (5 -> 50 -> 2, log rewards) and dangerous states to plan at,
-    on ``device``."""
+def _mlp(sizes: list[int]) -> th.nn.Sequential:
+    layers: list[th.nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers.append(th.nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(th.nn.ReLU())
+    return th.nn.Sequential(*layers)
+
+
+def cartpole_problem(
+    n_states: int = 256, seed: int = 0, device: str = "cpu", net_arch: tuple[int, ...] = (50,)
+) -> tuple[PlanningModel, th.Tensor]:
+    """A fitted cart-pole reward model (``5 -> net_arch -> 2``, log rewards), a critic of the same
+    shape and dangerous states to plan at, on ``device``."""
     env = MOCartPoleEnv()
     states, actions, rewards = random_transitions(3000, seed=seed)
     obs = th.as_tensor(states, dtype=th.float32)
     inputs = th.cat([obs, th.as_tensor(actions)], dim=1)
     targets = th.log(th.as_tensor(rewards).clamp_min(1e-8))
     th.manual_seed(seed)
-    reward_net = th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 2))
-    critic = th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 1))
+    reward_net = _mlp([5, *net_arch, 2])
+    critic = _mlp([5, *net_arch, 1])
     optimizer = th.optim.Adam(reward_net.parameters(), lr=1e-2)
     for _ in range(300):
         loss = ((reward_net(inputs) - targets) ** 2).mean()
@@ -78,7 +91,9 @@ def cartpole_problem(n_states: int = 256, seed: int = 0, device: str = "cpu") ->
     return PlanningModel(predict_rewards, th.exp, q_value), dangerous[:n_states].to(device)
 
 
-def planner(backend: str, n_generations: int = GENERATIONS):
+def planner(backend: str, n_generations: int = GENERATIONS, kind: str = "mop") -> Planner:
+    if kind == "sop":
+        return make_sop_planner(backend, 1, POPULATION, n_generations, np.ones(2))
     return make_mop_planner(
         backend,
         action_dim=1,
@@ -111,30 +126,6 @@ def timings(runs: dict[str, Callable[[], object]], repeats: dict[str, int]) -> d
         name: {"cpu": statistics.median(cpu[name]), "best": min(cpu[name]), "wall": statistics.median(wall[name])}
         for name in runs
     }
-
-
-def evox_plan(model: PlanningModel, obs: th.Tensor) -> Callable[[], object] | None:
-    """One EvoX NSGA2 search (initial population + 19 generations) at one state, or None."""
-    try:
-        from evox.algorithms import NSGA2
-        from evox.core import Problem
-        from evox.workflows import StdWorkflow
-    except ImportError:
-        return None
-
-    class ActionProblem(Problem):
-        def evaluate(self, pop: th.Tensor) -> th.Tensor:
-            return -model.predict_rewards(obs.expand(len(pop), -1), pop)
-
-    def run() -> object:
-        algorithm = NSGA2(pop_size=POPULATION, n_objs=2, lb=-th.ones(1), ub=th.ones(1))
-        workflow = StdWorkflow(algorithm, ActionProblem())
-        workflow.init_step()
-        for _ in range(GENERATIONS - 1):
-            workflow.step()
-        return algorithm.pop
-
-    return run
 
 
 class _OpCounter(TorchDispatchMode):
@@ -174,52 +165,47 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
     return sum(kernels.values()), sum(v for k, v in per_gen.items() if k in VIEW_OPS), kernels
 
 
-def planner_table(repeats: int) -> None:
-    model, states = cartpole_problem()
-    pymoo, torch_planner = planner("pymoo"), planner("torch")
+def plan_table(repeats: int, ddpg_step_ms: float | None) -> None:
+    """Milliseconds per plan and, given the DDPG step time, plan cost in DDPG steps."""
+    small, states = cartpole_problem(net_arch=(50,))
+    large, _ = cartpole_problem(net_arch=(400, 300))
     rng = np.random.default_rng(0)
-    print(f"Planner speed: NSGA-II, population {POPULATION} x {GENERATIONS} generations, cart-pole reward model")
-    print("(5 -> 50 -> 2, log rewards) at dangerous states; one CPU thread; interleaved repeats.")
-    print("CPU = process CPU time (median, and best of the repeats), wall = wall-clock median; speed-ups")
-    print("per state from the CPU medians (best-of in brackets)\n")
-    header = f"{'planner':<34}{'batch':>6}{'CPU ms/plan':>13}{'best':>9}{'wall':>9}{'ms/state':>10}"
-    header += f"{'torch speed-up':>22}"
+    planners = {
+        (backend, kind): planner(backend, kind=kind) for backend in ("torch", "pymoo") for kind in ("mop", "sop")
+    }
+    rows: dict[str, tuple[Planner, PlanningModel, int]] = {
+        "torch NSGA-II, [50]": (planners["torch", "mop"], small, 1),
+        "torch NSGA-II, [400, 300]": (planners["torch", "mop"], large, 1),
+        "pymoo NSGA-II, [50]": (planners["pymoo", "mop"], small, 1),
+        "torch GA, [50]": (planners["torch", "sop"], small, 1),
+        "pymoo GA, [50]": (planners["pymoo", "sop"], small, 1),
+        "torch NSGA-II, [50], batch 16": (planners["torch", "mop"], small, 16),
+        "pymoo NSGA-II, [50], batch 16": (planners["pymoo", "mop"], small, 16),
+    }
+    runs: dict[str, Callable[[], object]] = {
+        name: functools.partial(p.plan, states[:batch], model, rng) for name, (p, model, batch) in rows.items()
+    }
+    reps = {name: max(3, repeats // batch) for name, (_, _, batch) in rows.items()}
+    result = timings(runs, reps)
+    print(f"\nPlan time: population {POPULATION} x {GENERATIONS} generations, cart-pole reward model and critic")
+    print("(5 -> net_arch -> 2 / 1, log rewards) at dangerous states; one CPU thread; medians of interleaved repeats")
+    unit = f"{ddpg_step_ms:.2f} ms" if ddpg_step_ms else "not measured"
+    print(f"(wall); DDPG step = {unit}\n")
+    header = f"{'planner, reward model and critic':<34}{'batch':>6}{'ms/plan':>10}{'CPU ms':>9}{'DDPG steps':>12}"
+    header += f"{'target':>8}"
     print(header)
     print("-" * len(header))
-    labels = {"pymoo": "pymoo NSGA2 (states one by one)", "torch": "torch NSGA-II (batched)", "evox": "EvoX NSGA2"}
-    results: dict[int, dict[str, dict[str, float]]] = {}
-    for batch in BATCHES:
-        obs = states[:batch]
-        runs: dict[str, Callable[[], object]] = {
-            "pymoo": functools.partial(pymoo.plan, obs, model, rng),
-            "torch": functools.partial(torch_planner.plan, obs, model, rng),
-        }
-        reps = {"pymoo": max(3, repeats // batch), "torch": 4 * repeats}
-        if batch == 1:
-            evox = evox_plan(model, obs)
-            if evox is not None:
-                runs["evox"] = evox
-                reps["evox"] = repeats
-        results[batch] = timings(runs, reps)
-        ours = results[batch]["torch"]
-        for name, t in results[batch].items():
-            speed_up = "" if name == "torch" else f"{t['cpu'] / ours['cpu']:.1f}x ({t['best'] / ours['best']:.1f}x)"
-            row = f"{labels[name]:<34}{batch:>6}{t['cpu']:>13.2f}{t['best']:>9.2f}{t['wall']:>9.2f}"
-            print(f"{row}{t['cpu'] / batch:>10.3f}{speed_up:>22}")
-    if "evox" not in results[1]:
-        print("EvoX: not installed (pip install evox), skipped")
-
-    print("\nTargets: torch >= 4x pymoo and EvoX at batch 1, >= 40x pymoo at batch 16 (per state). Measured:")
-    for batch in BATCHES:
-        r = results[batch]
-        line = f"  batch {batch:>2}: {r['pymoo']['cpu'] / r['torch']['cpu']:5.1f}x pymoo"
-        if "evox" in r:
-            line += f", {r['evox']['cpu'] / r['torch']['cpu']:.1f}x EvoX"
-        print(line)
+    targets = {"torch NSGA-II, [50]": "1.5", "torch NSGA-II, [400, 300]": "3", "pymoo NSGA-II, [50]": "15"}
+    for name, (_, _, batch) in rows.items():
+        t = result[name]
+        steps = f"{t['wall'] / ddpg_step_ms:.2f}" if ddpg_step_ms else "-"
+        label = name.replace(", batch 16", "")
+        print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{steps:>12}{targets.get(name, ''):>8}")
 
     if th.cuda.is_available():
         cuda_model, cuda_states = cartpole_problem(device="cuda")
-        print(f"\nCUDA ({th.cuda.get_device_name()}), reward model and critic on the GPU:")
+        torch_planner = planners["torch", "mop"]
+        print(f"\nCUDA ({th.cuda.get_device_name()}), reward model and critic ([50]) on the GPU:")
         for batch in (1, 16, 256):
             obs = cuda_states.repeat(-(-batch // len(cuda_states)), 1)[:batch]
             plan = functools.partial(torch_planner.plan, obs, cuda_model, rng)
@@ -228,16 +214,17 @@ def planner_table(repeats: int) -> None:
             ms = timings(run, {"torch": repeats})["torch"]["wall"]
             print(f"  torch on CUDA, batch {batch:>3}: {ms:8.2f} ms / plan (wall), {ms / batch:7.3f} ms / state")
     else:
-        print("\nCUDA: not available here, batch-256 figure not measured")
+        print("\nCUDA: not available here, GPU figures (batch 1, 16, 256) not measured")
 
-    kernels, views, by_name = ops_per_generation(model, states[:1])
+    kernels, views, by_name = ops_per_generation(small, states[:1])
     print(f"\nTorch NSGA-II tensor operations per generation, reward model excluded: {kernels} kernels + {views} views")
     print("  " + ", ".join(f"{name} {count}" for name, count in sorted(by_name.items())))
 
 
 def _time_planner(model) -> list[float]:
-    """Wrap ``model.planner.plan`` (if any) to add its wall time, in seconds, to the returned cell."""
-    total = [0.0]
+    """Wrap ``model.planner.plan`` (if any) to add its wall time, in seconds, and its call count to the
+    returned cell ``[seconds, calls]``."""
+    total = [0.0, 0.0]
     if getattr(model, "planner", None) is None:
         return total
     plan = model.planner.plan
@@ -248,63 +235,102 @@ def _time_planner(model) -> list[float]:
             return plan(*args, **kwargs)
         finally:
             total[0] += time.perf_counter() - start
+            total[1] += 1
 
     model.planner.plan = timed_plan
     return total
 
 
-def end_to_end(steps: int, seed: int = 0) -> None:
-    """Training wall time of RLAP-MOP (each backend) over that of the DDPG baseline, same settings."""
+def _make(name: str, seed: int) -> Any:
+    """The model of one end-to-end run: SB3 defaults but for the settings of the comparison."""
+    from stable_baselines3 import DDPG
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from sb3_rlap import RLAP_MOP
+    from sb3_rlap import RLAP_MOP, RLAP_SOP
 
-    # The cart-pole settings of the package's hyperparameter files (the paper's where it gives them).
+    noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
     settings: dict[str, Any] = dict(
-        policy_kwargs=dict(net_arch=[50], optimizer_class=th.optim.RMSprop),
-        learning_rate=1e-3,
-        actor_learning_rate=2.5e-5,
-        gamma=0.99,
-        buffer_size=6000,
-        batch_size=64,
-        learning_starts=200,
-        tau=0.01,
-        seed=seed,
-        device="cpu",
+        policy_kwargs=dict(net_arch=[50]), learning_starts=200, action_noise=noise, seed=seed, device="cpu"
     )
-    runs: dict[str, dict[str, Any]] = {
-        "DDPG baseline (planning off)": dict(planning=False, msd_coef=0.0),
-        "RLAP-MOP, pymoo planner": dict(planner_backend="pymoo"),
-        "RLAP-MOP, torch planner": dict(planner_backend="torch"),
-    }
-    print(f"\nEnd to end: {steps} training steps on {CARTPOLE}, seed {seed}, one CPU thread")
-    print(f"{'run':<32}{'wall s':>9}{'x DDPG':>9}{'planner s':>11}{'planned steps':>17}")
-    baseline = None
-    for name, extra in runs.items():
-        noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
-        model = RLAP_MOP("MlpPolicy", CARTPOLE, action_noise=noise, **settings, **extra)
+    if name == "DDPG":
+        return DDPG("MlpPolicy", CARTPOLE, **settings)
+    algorithm, backend = name.split(", ")
+    cls = RLAP_MOP if algorithm == "RLAP-MOP" else RLAP_SOP
+    return cls("MlpPolicy", CARTPOLE, planner_backend=backend, **settings)
+
+
+E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
+
+
+def end_to_end(steps: int, seed: int = 0) -> float:
+    """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds."""
+    print(f"End to end: {steps} training steps on {CARTPOLE}, seed {seed}, one CPU thread; SB3 defaults but")
+    print("net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1)")
+    header = f"{'run':<20}{'wall s':>8}{'x DDPG':>8}{'target':>8}{'planned':>9}{'planner s':>11}"
+    header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
+    print(header)
+    print("-" * len(header))
+    targets = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
+    ddpg_wall = None
+    for name in E2E_RUNS:
+        model = _make(name, seed)
         planner_time = _time_planner(model)
         start = time.perf_counter()
         model.learn(steps)
         wall = time.perf_counter() - start
-        baseline = baseline or wall
+        ddpg_wall = ddpg_wall or wall
+        step_ms = 1e3 * ddpg_wall / steps
         planned = getattr(model, "total_planned_steps", 0)
-        row = f"{name:<32}{wall:>9.1f}{wall / baseline:>9.2f}{planner_time[0]:>11.1f}"
-        print(f"{row}{planned:>10} ({planned / steps:.0%})")
-    print("(target: RLAP-MOP with the torch planner <= 1.5x the DDPG baseline; 'planner s' is the time")
-    print(" inside planner.plan, the rest of RLAP's extra time is its other work: reward model, MSD term)")
+        row = f"{name:<20}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{targets.get(name, ''):>8}{planned / steps:>9.1%}"
+        row += f"{planner_time[0]:>11.2f}"
+        if planner_time[1]:
+            per_plan = 1e3 * planner_time[0] / planner_time[1]
+            row += f"{per_plan:>9.2f}{per_plan / step_ms:>17.2f}"
+        print(row)
+    assert ddpg_wall is not None
+    step_ms = 1e3 * ddpg_wall / steps
+    print(f"DDPG step: {step_ms:.3f} ms ({steps} steps in {ddpg_wall:.1f} s). 'planner s': time inside planner.plan;")
+    print("the rest of RLAP's extra time is its other work (reward-model fit, imitation term, danger test).")
+    return step_ms
+
+
+def profile(steps: int, top: int, seed: int = 0) -> None:
+    """Top cProfile entries (internal time) of an RLAP-MOP (torch) run."""
+    import cProfile
+    import pstats
+
+    model = _make("RLAP-MOP, torch", seed)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    model.learn(steps)
+    profiler.disable()
+    print(f"cProfile of RLAP-MOP (torch), {steps} steps on {CARTPOLE}, top {top} by internal time:")
+    pstats.Stats(profiler).sort_stats("tottime").print_stats(top)
+    print(f"... and top {top} by cumulative time:")
+    pstats.Stats(profiler).sort_stats("cumulative").print_stats(top)
+
+
+def ddpg_step_ms(steps: int, seed: int = 0) -> float:
+    model = _make("DDPG", seed)
+    start = time.perf_counter()
+    model.learn(steps)
+    return 1e3 * (time.perf_counter() - start) / steps
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--steps", type=int, default=3000, help="training steps of the end-to-end comparison")
-    parser.add_argument("--skip-e2e", action="store_true", help="only the planner timings")
-    parser.add_argument("--repeats", type=int, default=7, help="timed repeats per configuration")
+    parser.add_argument("--steps", type=int, default=4000, help="training steps of the end-to-end runs")
+    parser.add_argument("--skip-e2e", action="store_true", help="no end-to-end runs (DDPG's step is still timed)")
+    parser.add_argument("--repeats", type=int, default=15, help="timed repeats per configuration at batch 1")
+    parser.add_argument("--profile", action="store_true", help="only a cProfile of an RLAP-MOP (torch) run")
+    parser.add_argument("--top", type=int, default=25, help="cProfile entries printed with --profile")
     args = parser.parse_args()
     th.set_num_threads(1)
-    planner_table(args.repeats)
-    if not args.skip_e2e:
-        end_to_end(args.steps)
+    if args.profile:
+        profile(args.steps, args.top)
+        return
+    step = ddpg_step_ms(args.steps) if args.skip_e2e else end_to_end(args.steps)
+    plan_table(args.repeats, step)
 
 
 if __name__ == "__main__":

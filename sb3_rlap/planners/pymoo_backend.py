@@ -3,6 +3,12 @@
 Each plan is one ``pymoo.optimize.minimize`` run on a vectorised :class:`ActionProblem` that
 evaluates the whole population with one forward pass of the reward model. Duplicate elimination
 is off: on a continuous box duplicates are rare and pymoo's check costs a large share of a plan.
+
+Per-call set-up kept small, without changing a single random draw or result: ``minimize`` runs
+the freshly built algorithm itself (``copy_algorithm=False``: its default deep copy of a fresh
+object costs time and changes nothing), and the "optimum" pymoo recomputes after every generation
+(a non-dominated filter of the population, used only by ``result()`` under an ``n_gen``
+termination) is computed once, after the last generation, and only where it is used (the GA's).
 """
 
 from __future__ import annotations
@@ -23,6 +29,26 @@ from sb3_rlap.planners.base import (
     SingleObjectivePlanner,
     initial_population,
 )
+
+
+class _NSGA2(NSGA2):
+    """pymoo's ``NSGA2`` without the per-generation optimum: the planner reads the final population."""
+
+    def _set_optimum(self, **kwargs) -> None:
+        pass
+
+
+class _GA(GA):
+    """pymoo's ``GA`` whose optimum is set once, by :func:`_best`, after the run."""
+
+    def _set_optimum(self, **kwargs) -> None:
+        pass
+
+
+def _best(algorithm: _GA) -> np.ndarray:
+    """The GA's result ``X`` as pymoo's ``minimize`` returns it, from the final population."""
+    GA._set_optimum(algorithm)
+    return algorithm.result().X
 
 
 class ActionProblem(Problem):
@@ -72,8 +98,9 @@ class PymooNSGA2Planner(MultiObjectivePlanner):
 
         problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
         sampling = _sampling(warm_start, index, self.population_size, self.action_dim, rng)
-        algorithm = NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
-        result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
+        algorithm = _NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+        termination = ("n_gen", self.n_generations)
+        result = minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
         population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=state.device).unsqueeze(0)
         rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=state.device).unsqueeze(0)
         return population, rank
@@ -112,7 +139,8 @@ class PymooGAPlanner(SingleObjectivePlanner):
         for i, state in enumerate(obs):
             problem = ActionProblem(state.unsqueeze(0), weighted_sum, self.action_dim, 1)
             sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
-            algorithm = GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
-            result = minimize(problem, algorithm, ("n_gen", self.n_generations), seed=_seed(rng), verbose=False)
-            actions.append(np.asarray(result.X, dtype=np.float32).reshape(self.action_dim))
+            algorithm = _GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+            termination = ("n_gen", self.n_generations)
+            minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
+            actions.append(np.asarray(_best(algorithm), dtype=np.float32).reshape(self.action_dim))
         return PlanResult(np.asarray(actions, dtype=np.float32), np.ones(len(obs), dtype=np.int64))

@@ -18,7 +18,9 @@ of the observations (CPU or CUDA), with the operators and settings of pymoo's de
 Why it is fast at these sizes: the cost is the number of tensor operations per generation, not
 arithmetic, so each generation is a fixed, short sequence of batched operations (no Python loop
 over states or individuals, no host synchronisation): 76 kernels for NSGA-II (31 for the GA), the
-reward model's own excluded, counted by ``benchmarks/planner_speed.py``. Survivors are kept sorted
+reward model's own excluded, counted by ``benchmarks/planner_speed.py``. A search writes each
+generation into the same tensors (kept between plans of the same batch size), so the views and
+scratch tensors of a generation are made once, not per generation. Survivors are kept sorted
 by ``(rank, -crowding)``: a tournament between two positions is then won by the smaller position,
 so all tournaments of a search are drawn before it starts. Non-dominated ranks come from one
 domination matrix per generation, peeled front by front with one batched matrix-vector product
@@ -189,85 +191,129 @@ class _TorchEvolution:
         return th.addcmul(crossed, gen.pm_sign, th.sub(one, q), value=2.0).clamp_(-1.0, 1.0)
 
 
+def _views(values: th.Tensor, max_fronts: int, buffers: dict[str, th.Tensor]) -> dict[str, th.Tensor]:
+    """The scratch tensors of :func:`_rank_and_crowding` for objectives ``values`` ``(B, k, N)``, and
+    every view of them and of ``values`` that a call takes, made once: a caller that passes the same
+    ``values`` tensor each generation (overwritten in place) then pays for no view or allocation."""
+    if buffers.get("values") is values:
+        return buffers
+    batch, n_obj, size = values.shape
+    n_sort = 1 if n_obj == 2 else n_obj
+    new = values.new_empty
+    if "domination" not in buffers:
+        # Scalar operands as tensors: a Python number is wrapped and cast at every call.
+        buffers["zero"], buffers["one"] = values.new_tensor(0.0), values.new_tensor(1.0)
+        buffers["max_fronts"] = values.new_tensor(float(max_fronts))
+        buffers["domination"] = new(batch, size, size)
+        if n_obj > 1:
+            buffers["high"] = new(batch, size, size)
+        if n_obj > 2:
+            buffers["scratch"] = new(batch, size, size)
+        buffers["front"] = new(batch, 1, size)
+        buffers["count"] = new(batch, 1, size)
+        padded = values.new_full((batch, n_obj, size + 1), th.inf)
+        # Views of it: inf, the inner gaps, and each point's left and right gap.
+        buffers["inf"], buffers["inner"] = padded[..., :1], padded[..., 1:-1]
+        buffers["left"], buffers["right"] = padded[..., :-1], padded[..., 1:]
+        buffers["width"] = new(batch, n_obj, max_fronts + size)
+        buffers["crowding"] = new(batch, n_sort if n_sort > 1 else 1, size)
+        buffers["rank_float"] = new(batch, size)
+        buffers["rank_index"] = values.new_empty(batch, size, dtype=th.long)
+        buffers["low_high"] = new(2, batch, n_sort, 1)
+        buffers["stride"] = new(batch, n_sort, 1)
+        buffers["sort_key"] = new(batch, n_sort, size)
+        buffers["sorted_key"] = new(batch, n_sort, size)
+        buffers["order"] = values.new_empty(batch, n_sort, size, dtype=th.long)
+        buffers["sorted_values"] = new(batch, n_obj, size)
+        buffers["sorted_rank"] = values.new_empty(batch, n_sort, size, dtype=th.long)
+        buffers["gap"] = new(batch, n_obj, size - 1)
+        buffers["same_front"] = values.new_empty(batch, n_sort, size - 1, dtype=th.bool)
+        buffers["inner_gap"] = new(batch, n_obj, size - 1)
+        buffers["neighbours"] = new(batch, n_obj, size)
+        buffers["front_width"] = new(batch, n_obj, size)
+        buffers["distance_sum"] = new(batch, 1, size)
+    buffers["values"] = values
+    objectives = values.unbind(1)
+    for i, objective in enumerate(objectives):
+        buffers[f"rows{i}"], buffers[f"cols{i}"] = objective.unsqueeze(2), objective.unsqueeze(1)
+    buffers["sort_values"] = values[:, :n_sort]
+    buffers["rank_key"] = buffers["count"].squeeze(1)
+    buffers["order_all"] = buffers["order"].expand(batch, n_obj, size)
+    buffers["rank_rows"] = buffers["rank_index"].unsqueeze(1).expand(batch, n_sort, size)
+    sorted_values, sorted_rank = buffers["sorted_values"], buffers["sorted_rank"]
+    buffers["values_hi"], buffers["values_lo"] = sorted_values[..., 1:], sorted_values[..., :-1]
+    buffers["rank_hi"], buffers["rank_lo"] = sorted_rank[..., 1:], sorted_rank[..., :-1]
+    buffers["inner_rank"] = sorted_rank[..., :-1].expand(batch, n_obj, size - 1)
+    buffers["rank_all"] = sorted_rank.expand(batch, n_obj, size)
+    return buffers
+
+
 def _rank_and_crowding(
     values: th.Tensor, max_fronts: int, buffers: dict[str, th.Tensor]
 ) -> tuple[th.Tensor, th.Tensor]:
     """Non-domination rank key and crowding distance for maximised objectives ``(B, k, N)``.
 
-    :param buffers: scratch tensors reused between generations (allocated on first use): the
-        ``(B, N, N)`` ones are the largest of a generation, and fresh ones would cost page faults
+    :param buffers: scratch tensors reused between generations (allocated on first use, see
+        :func:`_views`): the ``(B, N, N)`` ones are the largest of a generation, and fresh ones would
+        cost page faults
     :return: the rank key ``rank - max_fronts`` as floats ``(B, N)`` (for ranks below
         ``max_fronts``; larger keys, ordered by remaining dominators, for the rest) and the
         crowding distance summed over objectives ``(B, N)`` (pymoo divides it by ``k``, which
-        orders them the same)
+        orders them the same); both are views of ``buffers``, overwritten by the next call
     """
-    batch, n_obj, size = values.shape
+    n_obj = values.shape[1]
     # Two objectives: a front sorted by the first is sorted by the second in reverse, one sort does.
     n_sort = 1 if n_obj == 2 else n_obj
-    if "domination" not in buffers:
-        # Scalar operands as tensors: a Python number is wrapped and cast at every call.
-        buffers["zero"], buffers["one"] = values.new_tensor(0.0), values.new_tensor(1.0)
-        buffers["max_fronts"] = values.new_tensor(float(max_fronts))
-        buffers["domination"] = values.new_empty(batch, size, size)
-        if n_obj > 1:
-            buffers["high"] = values.new_empty(batch, size, size)
-        if n_obj > 2:
-            buffers["scratch"] = values.new_empty(batch, size, size)
-        buffers["front"] = values.new_empty(batch, 1, size)
-        padded = values.new_full((batch, n_obj, size + 1), th.inf)
-        # Views of it: inf, the inner gaps, and each point's left and right gap.
-        buffers["inf"], buffers["inner"] = padded[..., :1], padded[..., 1:-1]
-        buffers["left"], buffers["right"] = padded[..., :-1], padded[..., 1:]
-        buffers["width"] = values.new_empty(batch, n_obj, max_fronts + size)
-        buffers["crowding"] = values.new_empty(batch, n_sort if n_sort > 1 else 1, size)
+    b = _views(values, max_fronts, buffers)
     # domination[b, i, j] = 1 where i dominates j: no objective worse, one better. With lo and hi
     # the smallest and largest of the k differences, that is sign(lo) + sign(hi) >= 1 (for k = 2,
     # sign(d1) + sign(d2) >= 1), computed in place in preallocated buffers.
-    objectives = values.unbind(1)
-    low = th.sub(objectives[0].unsqueeze(2), objectives[0].unsqueeze(1), out=buffers["domination"])
+    low = th.sub(b["rows0"], b["cols0"], out=b["domination"])
     if n_obj == 1:
         high = low
     elif n_obj == 2:
-        high = th.sub(objectives[1].unsqueeze(2), objectives[1].unsqueeze(1), out=buffers["high"])
+        high = th.sub(b["rows1"], b["cols1"], out=b["high"])
     else:
-        high = buffers["high"].copy_(low)
-        for objective in objectives[1:]:
-            diff = th.sub(objective.unsqueeze(2), objective.unsqueeze(1), out=buffers["scratch"])
+        high = b["high"].copy_(low)
+        for i in range(1, n_obj):
+            diff = th.sub(b[f"rows{i}"], b[f"cols{i}"], out=b["scratch"])
             th.minimum(low, diff, out=low)
             th.maximum(high, diff, out=high)
     domination = low.sign_().add_(high.sign_()).clamp_(0.0, 1.0)
     # Peel fronts: count[i] = dominators not yet peeled; a front is where it is 0. Members of the
     # k-th front are set to k - K < 0, which no later front changes (none dominates them), so that
     # count ends as a rank key: fronts 0..K-1 first, then the rest by their remaining dominators.
-    count = domination.sum(dim=1, keepdim=True)
-    front = buffers["front"]
+    count = th.sum(domination, dim=1, keepdim=True, out=b["count"])
+    front = b["front"]
     for k in range(max_fronts):
         th.logical_not(count, out=front)  # count == 0, written as floats (eq would cast them)
         count.add_(front, alpha=k - max_fronts).baddbmm_(front, domination, alpha=-1.0)
-    rank_key = count.squeeze(1)
-    rank_index = th.add(rank_key, buffers["max_fronts"]).long()  # >= 0, to index per-front widths
+    rank_key = b["rank_key"]
+    # rank_key + max_fronts >= 0, as integers, to index per-front widths (read through b["rank_rows"])
+    b["rank_index"].copy_(th.add(rank_key, b["max_fronts"], out=b["rank_float"]))
 
     # Crowding per front and objective: sort by (rank, value) -- fronts become contiguous runs --
     # and take the neighbours' gap over the front's width; a front's extremes get inf.
-    sort_values = values[:, :n_sort]
-    low, high = th.aminmax(sort_values, dim=-1, keepdim=True)
-    stride = (high - low).add_(buffers["one"])
-    order = th.addcmul(sort_values, rank_key.unsqueeze(1), stride).argsort(dim=-1)
-    sorted_values = th.gather(values, -1, order.expand(batch, n_obj, size))
-    sorted_rank = th.gather(rank_index.unsqueeze(1).expand(batch, n_sort, size), -1, order)
-    gap = th.diff(sorted_values, dim=-1).abs_()
-    same_front = sorted_rank[..., 1:] == sorted_rank[..., :-1]
-    th.where(same_front, gap, buffers["inf"], out=buffers["inner"])
-    neighbours = buffers["left"] + buffers["right"]
+    low, high = b["low_high"].unbind(0)
+    th.aminmax(b["sort_values"], dim=-1, keepdim=True, out=(low, high))
+    stride = th.sub(high, low, out=b["stride"]).add_(b["one"])
+    sort_key = th.addcmul(b["sort_values"], count, stride, out=b["sort_key"])
+    th.sort(sort_key, dim=-1, out=(b["sorted_key"], b["order"]))
+    th.gather(values, -1, b["order_all"], out=b["sorted_values"])
+    th.gather(b["rank_rows"], -1, b["order"], out=b["sorted_rank"])
+    gap = th.sub(b["values_hi"], b["values_lo"], out=b["gap"]).abs_()
+    same_front = th.eq(b["rank_hi"], b["rank_lo"], out=b["same_front"])
+    th.where(same_front, gap, b["inf"], out=b["inner"])
+    neighbours = th.add(b["left"], b["right"], out=b["neighbours"])
     # A front's width is the sum of its inner gaps; starting at tiny avoids 0/0 for one-point fronts.
-    inner_rank = sorted_rank[..., :-1].expand(batch, n_obj, size - 1)
-    inner_gap = th.where(same_front, gap, buffers["zero"])
-    width = buffers["width"].fill_(1e-30).scatter_add_(-1, inner_rank, inner_gap)
-    distance = neighbours.div_(th.gather(width, -1, sorted_rank.expand(batch, n_obj, size)))
+    inner_gap = th.where(same_front, gap, b["zero"], out=b["inner_gap"])
+    width = b["width"].fill_(1e-30).scatter_add_(-1, b["inner_rank"], inner_gap)
+    distance = neighbours.div_(th.gather(width, -1, b["rank_all"], out=b["front_width"]))
     if n_sort == 1:
-        crowding = buffers["crowding"].scatter_(-1, order, distance.sum(dim=1, keepdim=True)).squeeze(1)
+        summed = th.sum(distance, dim=1, keepdim=True, out=b["distance_sum"])
+        crowding = b["crowding"].scatter_(-1, b["order"], summed).squeeze(1)
     else:
-        crowding = buffers["crowding"].scatter_(-1, order, distance).sum(dim=1)
+        crowding = b["crowding"].scatter_(-1, b["order"], distance).sum(dim=1)
     return rank_key, crowding
 
 
@@ -304,6 +350,31 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
             raise ValueError(f"max_fronts must be >= 1, got {max_fronts}")
         self.max_fronts = max_fronts
 
+    def _workspace(self, values: th.Tensor, dim: int) -> dict:
+        """Tensors a search of ``B`` states writes into, kept between plans (a few batch sizes)."""
+        batch, n_obj, pop = values.shape
+        cache: dict[tuple, dict] = self.__dict__.setdefault("_workspace_cache", {})
+        cache_key = (values.device, batch, n_obj, pop, dim)
+        if cache_key not in cache:
+            if len(cache) >= 8:
+                del cache[next(iter(cache))]
+            device, f32 = values.device, th.float32  # the population's dtype
+            w: dict = {
+                c: th.tensor(v, device=device, dtype=f32) for c, v in (("half", 0.5), ("one", 1.0), ("two", 2.0))
+            }
+            w["initial"], w["merged_buffers"] = {}, {}
+            w["merged"] = th.empty(batch, 2 * pop, dim, device=device, dtype=f32)
+            w["merged_values"] = values.new_empty(batch, n_obj, 2 * pop)
+            w["keys"] = values.new_empty(batch, 2 * pop)
+            w["key"] = values.new_empty(batch, pop)
+            w["index"] = index = values.new_empty(batch, pop, dtype=th.long)
+            w["population_index"] = index.unsqueeze(-1).expand(batch, pop, dim)
+            w["values_index"] = index.unsqueeze(1).expand(batch, n_obj, pop)
+            w["population"] = th.empty(batch, pop, dim, device=device, dtype=f32)
+            w["values"] = values.new_empty(batch, n_obj, pop)
+            cache[cache_key] = w
+        return cache[cache_key]
+
     def search(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
     ) -> tuple[th.Tensor, th.Tensor]:
@@ -331,24 +402,26 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
                 select = th.as_tensor(objectives, device=raw.device)
                 raw = raw.index_select(1, select)
             values = raw.reshape(batch, pop, -1).transpose(1, 2).contiguous()
-            half, one, two = (obs.new_tensor(c, dtype=th.float32) for c in (0.5, 1.0, 2.0))
             n_obj = values.shape[1]
-            initial_buffers: dict[str, th.Tensor] = {}
-            buffers: dict[str, th.Tensor] = {}
+            w = self._workspace(values, dim)
+            half, one, two = w["half"], w["one"], w["two"]
 
-            rank_key, crowding = _rank_and_crowding(values, self.max_fronts, initial_buffers)
+            rank_key, crowding = _rank_and_crowding(values, self.max_fronts, w["initial"])
             # Survivors sorted by rank_key + 1 / (crowding + 2): by rank, then by larger crowding.
             key, index = th.addcdiv(rank_key, one, crowding.add_(two)).sort(dim=1)
             population = th.gather(population, 1, index.unsqueeze(-1).expand(batch, pop, dim))
             values = th.gather(values, 2, index.unsqueeze(1).expand(batch, n_obj, pop))
+            # Each generation writes into the same tensors, so that the views of them are made once.
+            merged, merged_values = w["merged"], w["merged_values"]
             for gen in gens:
                 offspring = self._offspring(population, gen, half, one, two)
-                merged = th.cat((population, offspring), dim=1)
-                merged_values = th.cat((values, evaluate(offspring)), dim=2)
-                rank_key, crowding = _rank_and_crowding(merged_values, self.max_fronts, buffers)
-                key, index = th.addcdiv(rank_key, one, crowding.add_(two)).topk(pop, dim=1, largest=False)
-                population = th.gather(merged, 1, index.unsqueeze(-1).expand(batch, pop, dim))
-                values = th.gather(merged_values, 2, index.unsqueeze(1).expand(batch, n_obj, pop))
+                th.cat((population, offspring), dim=1, out=merged)
+                th.cat((values, evaluate(offspring)), dim=2, out=merged_values)
+                rank_key, crowding = _rank_and_crowding(merged_values, self.max_fronts, w["merged_buffers"])
+                keys = th.addcdiv(rank_key, one, crowding.add_(two), out=w["keys"])
+                key = th.topk(keys, pop, dim=1, largest=False, out=(w["key"], w["index"]))[0]
+                population = th.gather(merged, 1, w["population_index"], out=w["population"])
+                values = th.gather(merged_values, 2, w["values_index"], out=w["values"])
             rank = key.floor().long() + self.max_fronts  # key = rank - max_fronts + a fraction
         # Normal tensors (not inference tensors), so that callers may use them with autograd on.
         return population.clone(), rank.clone()
