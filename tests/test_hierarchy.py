@@ -140,3 +140,19 @@ def test_import_sb3_rlap_leaves_the_experiment_side_out() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_soft_update_is_sb3_polyak_update_bit_for_bit() -> None:
+    from stable_baselines3.common.utils import polyak_update
+
+    from sb3_rlap.rlap.rlap import SoftUpdate
+
+    th.manual_seed(0)
+    nets = [th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 2)) for _ in range(3)]
+    source, ours, sb3 = nets
+    sb3.load_state_dict(ours.state_dict())
+    update = SoftUpdate((source, ours))
+    for _ in range(50):
+        update(0.01)
+        polyak_update(source.parameters(), sb3.parameters(), 0.01)
+    _assert_same(list(ours.parameters()), list(sb3.parameters()))

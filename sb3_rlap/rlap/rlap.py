@@ -11,6 +11,7 @@ plans lives in :mod:`sb3_rlap.rlap.planning` (SOP, MOP).
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections import deque
@@ -72,6 +73,25 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     if ra.std() == 0 or rb.std() == 0:
         return float("nan")
     return float(np.corrcoef(ra, rb)[0, 1])
+
+
+class SoftUpdate:
+    """Polyak averaging of target networks, as SB3's ``polyak_update`` (bitwise the same result), on
+    parameter lists gathered once and with one fused multiply and one fused add for all of them.
+
+    :param pairs: ``(network, target network)`` pairs
+    """
+
+    def __init__(self, *pairs: tuple[th.nn.Module, th.nn.Module]) -> None:
+        self.sources: list[th.Tensor] = [p for source, _ in pairs for p in source.parameters()]
+        self.targets: list[th.Tensor] = [p for _, target in pairs for p in target.parameters()]
+        if len(self.sources) != len(self.targets):
+            raise ValueError("a network and its target must have the same parameters")
+
+    @th.no_grad()
+    def __call__(self, tau: float) -> None:
+        th._foreach_mul_(self.targets, 1.0 - tau)
+        th._foreach_add_(self.targets, self.sources, alpha=tau)
 
 
 def _has_linear_reward(env: gym.Env) -> bool:
@@ -328,6 +348,7 @@ class RLAP(SeparateActorLearningRate):
             "_fit_window",
             "_declared_low",
             "_targets",
+            "_soft_update",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -503,12 +524,15 @@ class RLAP(SeparateActorLearningRate):
         return th.as_tensor(obs, device=self.device), th.as_tensor(actions, device=self.device)
 
     @staticmethod
-    def _check_finite(name: str, loss: th.Tensor) -> None:
-        if not th.isfinite(loss):
+    def _checked(name: str, loss: th.Tensor) -> float:
+        """``loss`` as a float, raising before the optimizer step if it is NaN or inf."""
+        value = loss.item()
+        if not math.isfinite(value):
             raise NonFiniteLossError(
-                f"RLAP {name} is {loss.item()}: training stopped before the optimizer step so the networks are not "
+                f"RLAP {name} is {value}: training stopped before the optimizer step so the networks are not "
                 f"corrupted. Check the env for NaN/inf observations or rewards, or lower the learning rates."
             )
+        return value
 
     def targets(self) -> RewardTargets:
         """The reward model's per-objective targets, ``auto`` resolved from the rewards stored so far (then
@@ -588,10 +612,10 @@ class RLAP(SeparateActorLearningRate):
         """
         targets_of = self.targets()
         targets = targets_of.transform(data.vector_rewards)
-        finite = th.isfinite(targets).all(dim=1)
-        n_bad = int((~finite).sum())
         observations, actions = data.observations, data.actions
-        if n_bad:
+        if not th.isfinite(targets).all():
+            finite = th.isfinite(targets).all(dim=1)
+            n_bad = int((~finite).sum())
             if self.nonfinite_reward_rows == 0:
                 warnings.warn(
                     f"NaN or inf in info[{self.reward_key!r}]: those transitions are left out of the reward model's "
@@ -604,11 +628,11 @@ class RLAP(SeparateActorLearningRate):
                 return float("nan")
             targets, observations, actions = targets[finite], observations[finite], actions[finite]
         loss = targets_of.loss(self.reward_model(observations, actions), targets)
-        self._check_finite("reward-model loss", loss)
+        value = self._checked("reward-model loss", loss)
         self.reward_model.optimizer.zero_grad()
         loss.backward()
         self.reward_model.optimizer.step()
-        return loss.item()
+        return value
 
     def _msd_term(self, actor_actions: th.Tensor, planned_actions: th.Tensor) -> tuple[th.Tensor, float]:
         """``lambda * MSD`` (paper eq. 12) and the MSD for the log."""

@@ -17,7 +17,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPSACPolicy
-from sb3_rlap.rlap.rlap import RLAP
+from sb3_rlap.rlap.rlap import RLAP, SoftUpdate
 
 
 class SACUpdates(RLAP, SAC):
@@ -29,6 +29,10 @@ class SACUpdates(RLAP, SAC):
 
     def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.min(th.cat(self.critic(obs, actions), dim=1), dim=1).values
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self._soft_update = SoftUpdate((self.critic, self.critic_target))
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
@@ -70,11 +74,10 @@ class SACUpdates(RLAP, SAC):
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = self.critic(data.observations, data.actions)
             critic_loss: th.Tensor = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
-            self._check_finite("critic loss", critic_loss)
+            critic_losses.append(self._checked("critic loss", critic_loss))
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self.critic.optimizer.step()
-            critic_losses.append(critic_loss.item())
 
             reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
 
@@ -84,14 +87,13 @@ class SACUpdates(RLAP, SAC):
                 term, msd = self._msd_term(self.actor(planned[0], deterministic=True), planned[1])
                 actor_loss = actor_loss + term
                 msd_losses.append(msd)
-            self._check_finite("actor loss", actor_loss)
+            actor_losses.append(self._checked("actor loss", actor_loss))
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
             self.actor.optimizer.step()
-            actor_losses.append(actor_loss.item())
 
             if gradient_step % self.target_update_interval == 0:
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                self._soft_update(self.tau)
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
         self._n_updates += gradient_steps

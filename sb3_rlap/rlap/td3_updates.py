@@ -9,7 +9,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPPolicy
-from sb3_rlap.rlap.rlap import RLAP
+from sb3_rlap.rlap.rlap import RLAP, SoftUpdate
 
 
 class TD3Updates(RLAP, TD3):
@@ -21,6 +21,10 @@ class TD3Updates(RLAP, TD3):
 
     def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return self.critic.q1_forward(obs, actions).squeeze(-1)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self._soft_update = SoftUpdate((self.critic, self.critic_target), (self.actor, self.actor_target))
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
@@ -46,11 +50,10 @@ class TD3Updates(RLAP, TD3):
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = self.critic(data.observations, data.actions)
             critic_loss: th.Tensor = sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
-            self._check_finite("critic loss", critic_loss)
+            critic_losses.append(self._checked("critic loss", critic_loss))
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self.critic.optimizer.step()
-            critic_losses.append(critic_loss.item())
 
             reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
 
@@ -65,14 +68,12 @@ class TD3Updates(RLAP, TD3):
                     term, msd = self._msd_term(actor_actions[n_batch:], planned[1])
                     actor_loss = actor_loss + term
                     msd_losses.append(msd)
-                self._check_finite("actor loss", actor_loss)
+                actor_losses.append(self._checked("actor loss", actor_loss))
                 self.actor.optimizer.zero_grad()
                 actor_loss.backward()
                 self.actor.optimizer.step()
-                actor_losses.append(actor_loss.item())
 
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                self._soft_update(self.tau)
                 polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
                 polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
 
