@@ -1,6 +1,7 @@
 """Why RLAP-MOP's edge over DDPG is small on the cart-pole: what happens when training enters the dangerous region.
 
-    python benchmarks/cartpole_diagnosis.py [--seeds 3] [--actor-lr 2.5e-5] [--danger 0.8] [--out FILE]
+    python benchmarks/cartpole_diagnosis.py [--env sb3_rlap/MOCartPole-v0] [--seeds 3] [--actor-lr 2.5e-5]
+        [--danger 0.8] [--out FILE]
 
 Trains DDPG and RLAP-MOP (torch planner) with the package's cart-pole settings and records, for every training
 episode that enters the dangerous region (some ``|s_i| > danger * bound_i``), whether it left the region again
@@ -9,11 +10,16 @@ episode entered the region it also asks the physics whether any rescue was possi
 (+1 or -1) from there, does the state leave the region before a bound is crossed? If that oracle rescues few
 entries, planning at this danger fraction cannot lengthen the training episodes, and RLAP can only help through
 the MSD imitation of the planned actions.
+
+For RLAP-MOP it also records where the planner's actions went: which bounded dimension put each planned state
+in danger, how large the planned actions are against the policy's own (noisy) ones, how the critic values them
+against the policy's, and how often a training episode failed within 10 steps of a planned step.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 from typing import Any
 
@@ -22,17 +28,17 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_rlap.common.danger_region import DangerRegion
-from sb3_rlap.envs.cartpole import MOCartPoleEnv
 from sb3_rlap.experiments.benchmark.runner import make_env_factory
 from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
 from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
+FAIL_WINDOW = 10  # steps after a planned step in which a failure is attributed to it
 
 
-def full_force_rescues(state: np.ndarray, danger: DangerRegion, max_steps: int = 100) -> bool:
+def full_force_rescues(state: np.ndarray, danger: DangerRegion, physics: Any, max_steps: int = 100) -> bool:
     """Whether holding action +1 or -1 from ``state`` leaves the dangerous region before a bound is crossed."""
-    env = MOCartPoleEnv()
+    env = copy.deepcopy(physics)
     env.reset(seed=0)
     for action in (1.0, -1.0):
         env.state, env.steps = state.astype(np.float64).copy(), 0
@@ -56,6 +62,7 @@ class DangerEntries(BaseCallback):
         self.lengths: list[int] = []
         self._inside = False
         self._length = 0
+        self.failure_steps: list[int] = []
 
     def _on_step(self) -> bool:
         done, info = bool(self.locals["dones"][0]), self.locals["infos"][0]
@@ -71,22 +78,80 @@ class DangerEntries(BaseCallback):
         if done:
             self.lengths.append(self._length)
             self._length = 0
+            if not info.get("TimeLimit.truncated", False):
+                self.failure_steps.append(int(self.num_timesteps))
         return True
 
 
-def diagnose(algo: str, seed: int, actor_lr: float, danger_fraction: float) -> dict[str, Any]:
+class PlannedSteps:
+    """Spy on ``model._plan``: per planned state, what put it in danger and how the plan compares with the policy's
+    own action (still planning exactly as before)."""
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        self.rows: list[dict[str, Any]] = []
+        self._plan = model._plan
+        model._plan = self
+
+    def __call__(self, obs, raw_obs, policy_actions, rng, check_blind=False):  # type: ignore[no-untyped-def]
+        actions, rows, pareto = self._plan(obs, raw_obs, policy_actions, rng, check_blind)
+        region = self.model.danger_region
+        beyond = np.abs(raw_obs - region.center) > region.threshold
+        with th.no_grad():
+            o = th.as_tensor(obs, dtype=th.float32)
+            q_plan = self.model._planning_q_value(o, th.as_tensor(actions, dtype=th.float32)).numpy()
+            q_policy = self.model._planning_q_value(o, th.as_tensor(policy_actions, dtype=th.float32)).numpy()
+        for i in range(len(obs)):
+            self.rows.append(
+                {
+                    "step": int(self.model.num_timesteps),
+                    "beyond": beyond[i].tolist(),
+                    "plan": float(np.abs(actions[i]).mean()),
+                    "policy": float(np.abs(policy_actions[i]).mean()),
+                    "same_sign": bool(np.sign(actions[i][0]) == np.sign(policy_actions[i][0])),
+                    "q_gain": float(q_plan[i] - q_policy[i]),
+                }
+            )
+        return actions, rows, pareto
+
+
+def planned_summary(spy: PlannedSteps, failure_steps: list[int], obs_dim: int) -> dict[str, Any]:
+    rows = spy.rows
+    if not rows:
+        return {}
+    steps = np.array([row["step"] for row in rows])
+    failures = np.array(failure_steps)
+    followed = [bool(((failures > s) & (failures <= s + FAIL_WINDOW)).any()) for s in steps]
+    return {
+        "planned_states": len(rows),
+        "triggered_by_dim": np.mean([row["beyond"] for row in rows], axis=0).round(3).tolist(),
+        "only_velocity": float(np.mean([not row["beyond"][0] and not row["beyond"][2] for row in rows]))
+        if obs_dim == 4
+        else None,
+        "mean_abs_plan": float(np.mean([row["plan"] for row in rows])),
+        "saturated_plan": float(np.mean([row["plan"] > 0.95 for row in rows])),
+        "mean_abs_policy": float(np.mean([row["policy"] for row in rows])),
+        "same_sign_as_policy": float(np.mean([row["same_sign"] for row in rows])),
+        "q_plan_minus_q_policy": float(np.mean([row["q_gain"] for row in rows])),
+        "failure_within_10_steps": float(np.mean(followed)),
+    }
+
+
+def diagnose(env_id: str, algo: str, seed: int, actor_lr: float, danger_fraction: float) -> dict[str, Any]:
     overrides: dict[str, Any] = {"planner_backend": "torch", "danger_fraction": danger_fraction}
     if algo == "ddpg":
         overrides = {}
-    params = resolve_hyperparams([algo], ENV_ID, overrides=overrides, actor_lr=actor_lr)[0][algo]
+    params = resolve_hyperparams([algo], env_id, overrides=overrides, actor_lr=actor_lr)[0][algo]
     kwargs, extra = model_kwargs(params, action_dim=1)
-    env = make_env_factory(ENV_ID, extra.get("env_wrapper"))()
-    danger = DangerRegion(env.unwrapped.state_bounds, danger_fraction)
+    env = make_env_factory(env_id, extra.get("env_wrapper"))()
+    danger = DangerRegion(env.unwrapped.state_bounds, danger_fraction)  # type: ignore[attr-defined]
     model = algorithms()[algo]("MlpPolicy", env, seed=seed, device="cpu", **kwargs)
+    spy = PlannedSteps(model) if algo != "ddpg" else None
     callback = DangerEntries(danger)
     model.learn(int(params["n_timesteps"]), callback=callback)
     entries = len(callback.entries)
-    possible = sum(full_force_rescues(state, danger) for state in callback.entries)
+    possible = sum(full_force_rescues(state, danger, env.unwrapped) for state in callback.entries)
+    planned = planned_summary(spy, callback.failure_steps, len(danger.center)) if spy is not None else {}
     return {
         "algo": algo,
         "seed": seed,
@@ -96,11 +161,14 @@ def diagnose(algo: str, seed: int, actor_lr: float, danger_fraction: float) -> d
         "rescued": int(sum(callback.rescued)),
         "full_force_could_rescue": int(possible),
         "planned_steps": int(getattr(model, "total_planned_steps", 0)),
+        "training_failures": len(callback.failure_steps),
+        **planned,
     }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default=ENV_ID)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--actor-lr", type=float, default=2.5e-5)
     parser.add_argument("--danger", type=float, default=0.8)
@@ -108,16 +176,37 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(1)
     rows = [
-        diagnose(algo, seed, args.actor_lr, args.danger) for algo in ("ddpg", "rlap_mop") for seed in range(args.seeds)
+        diagnose(args.env, algo, seed, args.actor_lr, args.danger)
+        for algo in ("ddpg", "rlap_mop")
+        for seed in range(args.seeds)
     ]
-    print(f"actor lr {args.actor_lr:g}, danger fraction {args.danger:g}, 6000 training steps")
-    print("| algorithm | seed | episodes | mean length | entered danger | left it again | full force could |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print(f"{args.env}, actor lr {args.actor_lr:g}, danger fraction {args.danger:g}, 6000 training steps")
+    print(
+        "| algorithm | seed | episodes | failures | mean length | entered danger | left it again | full force could |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for row in rows:
         print(
-            f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['mean_episode_length']:.1f} | "
-            f"{row['danger_entries']} | {row['rescued']} | {row['full_force_could_rescue']} |"
+            f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['training_failures']} | "
+            f"{row['mean_episode_length']:.1f} | {row['danger_entries']} | {row['rescued']} | "
+            f"{row['full_force_could_rescue']} |"
         )
+    planned = [row for row in rows if "planned_states" in row]
+    if planned:
+        print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
+        print(
+            "| seed | planned | triggered by dim | only a velocity | mean abs plan / policy | plan saturated | "
+            "same sign | Q(plan) - Q(policy) | failure within 10 steps |"
+        )
+        print("|---:|---:|---|---:|---|---:|---:|---:|---:|")
+        for row in planned:
+            only = "—" if row["only_velocity"] is None else f"{row['only_velocity']:.2f}"
+            print(
+                f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | {only} | "
+                f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
+                f"{row['same_sign_as_policy']:.2f} | {row['q_plan_minus_q_policy']:.3f} | "
+                f"{row['failure_within_10_steps']:.2f} |"
+            )
     if args.out:
         with open(args.out, "w") as file:
             json.dump({"settings": vars(args), "rows": rows}, file, indent=1)

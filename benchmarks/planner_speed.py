@@ -262,24 +262,36 @@ def _make(name: str, seed: int) -> Any:
 E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
 
 
+#: The end-to-end runs advance in chunks of this many steps, round robin, so that the machine's load
+#: changes (it varies threefold from hour to hour here) fall on every run alike.
+E2E_CHUNK = 250
+
+
 def end_to_end(steps: int, seed: int = 0) -> float:
-    """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds."""
+    """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds.
+
+    All runs live in one process and train ``E2E_CHUNK`` steps at a time in turn (``learn(...,
+    reset_num_timesteps=False)``, the same training as one ``learn`` call), each chunk timed.
+    """
     print(f"End to end: {steps} training steps on {CARTPOLE}, seed {seed}, one CPU thread; SB3 defaults but")
-    print("net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1)")
+    print(f"net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1); runs interleaved in chunks of {E2E_CHUNK}")
     header = f"{'run':<20}{'wall s':>8}{'x DDPG':>8}{'target':>8}{'planned':>9}{'planner s':>11}"
     header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
     print(header)
     print("-" * len(header))
     targets = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
-    ddpg_wall = None
-    for name in E2E_RUNS:
-        model = _make(name, seed)
-        planner_time = _time_planner(model)
-        start = time.perf_counter()
-        model.learn(steps)
-        wall = time.perf_counter() - start
-        ddpg_wall = ddpg_wall or wall
-        step_ms = 1e3 * ddpg_wall / steps
+    models = {name: _make(name, seed) for name in E2E_RUNS}
+    planner_times = {name: _time_planner(model) for name, model in models.items()}
+    walls = dict.fromkeys(models, 0.0)
+    for done in range(0, steps, E2E_CHUNK):
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.learn(min(E2E_CHUNK, steps - done), reset_num_timesteps=done == 0)
+            walls[name] += time.perf_counter() - start
+    ddpg_wall = walls["DDPG"]
+    step_ms = 1e3 * ddpg_wall / steps
+    for name, model in models.items():
+        wall, planner_time = walls[name], planner_times[name]
         planned = getattr(model, "total_planned_steps", 0)
         row = f"{name:<20}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{targets.get(name, ''):>8}{planned / steps:>9.1%}"
         row += f"{planner_time[0]:>11.2f}"
@@ -287,8 +299,6 @@ def end_to_end(steps: int, seed: int = 0) -> float:
             per_plan = 1e3 * planner_time[0] / planner_time[1]
             row += f"{per_plan:>9.2f}{per_plan / step_ms:>17.2f}"
         print(row)
-    assert ddpg_wall is not None
-    step_ms = 1e3 * ddpg_wall / steps
     print(f"DDPG step: {step_ms:.3f} ms ({steps} steps in {ddpg_wall:.1f} s). 'planner s': time inside planner.plan;")
     print("the rest of RLAP's extra time is its other work (reward-model fit, imitation term, danger test).")
     return step_ms

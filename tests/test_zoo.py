@@ -83,7 +83,8 @@ def _run(module: str, args: list[str], cwd: Path) -> str:
     return _run_all({"run": (_command(module, args), cwd)})["run"]
 
 
-ALGOS = ("rlap_mop", "rlap_sop", "ddpg")
+ALGOS = ("rlap_mop", "rlap_sop", "ddpg", "rlap_mop_td3", "rlap_mop_sac")
+PAPER_ALGOS = ("rlap_mop", "rlap_sop", "ddpg")  # with the paper's two learning rates in their YAML
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +128,8 @@ def test_train_saves_a_model_the_algorithm_loads(trained: dict, algo: str) -> No
     model = cls.load(path, device="cpu")
     assert type(model) is cls
     assert model.num_timesteps == 500
-    assert model.actor_learning_rate == pytest.approx(2.5e-5)  # the paper's two learning rates reached the model
+    if algo in PAPER_ALGOS:
+        assert model.actor_learning_rate == pytest.approx(2.5e-5)  # the paper's two learning rates reached it
     assert isinstance(model, RLAP) == (algo != "ddpg")
 
 
@@ -220,7 +222,7 @@ def test_two_workers_share_one_study(tmp_path: Path) -> None:
     assert {"population_size", "n_generations", "n_candidates", "actor_learning_rate"} <= set(study.best_params)
 
 
-@pytest.mark.parametrize("algo", ["rlap_mop", "rlap_sop", "ddpg"])
+@pytest.mark.parametrize("algo", ALGOS)
 def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
     cls = algorithms()[algo]
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
@@ -233,7 +235,7 @@ def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
             k: v for k, v in sampled.items() if k != "action_noise"
         }
         model = cls("MlpPolicy", CARTPOLE, buffer_size=100, device="cpu", **sampled)
-        if algo == "rlap_mop":
+        if algo.startswith("rlap_mop"):
             assert 1 <= model.n_candidates <= model.population_size
         if algo != "ddpg":
             assert model.population_size == sampled["population_size"]

@@ -163,6 +163,9 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
             planned_fraction=model.total_planned_steps / max(model.num_timesteps, 1),
             final_msd_coef=float(model.current_msd_coef),
             planner_fallbacks=int(model.planner_fallbacks),
+            reward_targets=model.reward_targets,
+            # The reward model's fit on held-back transitions at the end of training (rlap/fit_*).
+            **{key.removeprefix("rlap/"): value for key, value in model.fit_quality().items()},
         )
     return {
         "config": spec.config(),

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The paper's comparisons on the calibrated cart-pole v1 (issue 12), in the order they were run:
+#   bash benchmarks/v1/run.sh
+# Torch planner backend throughout (the same NSGA-II and GA as pymoo's, tests/test_torch_planner.py), so
+# that 30 seeds fit this 2-core machine; every run is also evaluated with planning at inference.
+set -euo pipefail
+bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --eval-freq 600 "$@"; }
+v1=sb3_rlap/MOCartPole-v1
+bench --env $v1 --seeds 30 --set planner_backend=torch --out benchmarks/v1/cartpole_paper
+# RLAP-MOP on TD3 and SAC against SB3's own (issue 13); their YAML entries use the torch planner.
+bench --env $v1 --seeds 10 --algos td3 rlap_mop_td3 sac rlap_mop_sac --out benchmarks/v1/cartpole_td3_sac
+# The paper's second setting: DDPG and RLAP-MOP only, to fit the session.
+bench --env $v1 --seeds 30 --algos ddpg rlap_mop --set planner_backend=torch --critic-lr 2.5e-5 \
+  --out benchmarks/v1/cartpole_critic_lr_2.5e-5
+# Fig. 6: RLAP-MOP's selection rules, seeds 0-9 (q_then_primary, the default, is in cartpole_paper).
+for rule in q aggregate primary knee; do
+  bench --env $v1 --seeds 10 --algos rlap_mop --set planner_backend=torch --set selection=$rule \
+    --out benchmarks/v1/selection/$rule
+done
+# Where the planner's actions went (README of docs/results.md).
+python benchmarks/cartpole_diagnosis.py --env $v1 --seeds 3 --out benchmarks/v1/cartpole_diagnosis.json \
+  > benchmarks/v1/cartpole_diagnosis_result.txt
