@@ -98,6 +98,12 @@ def test_mixed_signs_and_scales_are_both_fitted(tmp_path) -> None:
     assert float(std[0] / std[1]) > 1e5  # the scales the summed loss would otherwise weigh 1e10 : 1
     values = th.zeros((3, 2))
     assert th.equal(loaded.targets().untransform(values), model.targets().untransform(values))
+    # Training on after load (a new, empty replay buffer) merges only the new rewards.
+    count, mean = float(loaded.reward_model.reward_count), loaded.reward_model.reward_mean.clone()
+    loaded.set_env(TwoScalesEnv())
+    loaded.learn(200, reset_num_timesteps=False)
+    assert 150 <= float(loaded.reward_model.reward_count) - count <= 200
+    assert th.allclose(loaded.reward_model.reward_mean, mean, rtol=0.5, atol=1e-4)
 
 
 def test_auto_keeps_log_for_the_paper_tasks() -> None:

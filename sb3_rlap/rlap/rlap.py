@@ -231,7 +231,6 @@ class RLAP(SeparateActorLearningRate):
         # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
         # resolved from the first rewards and how far the reward statistics have read the buffer.
         self.reward_targets: list[str] | None = None
-        self._stats_pos = 0
         self._unrepresentable_warned: set[int] = set()
         self.current_msd_coef = msd_coef
         self._msd_episodes_seen = 0
@@ -313,6 +312,8 @@ class RLAP(SeparateActorLearningRate):
         self.policy_kwargs["reward_dim"] = m
         super()._setup_model()
         self.reward_model = self.policy.reward_model
+        # A new (empty) replay buffer: its rewards are merged into the statistics from its start.
+        self._stats_pos = self.replay_buffer.pos
         if self.planner_rng is None:
             self.planner_rng = np.random.default_rng(self.seed)
         # predict(plan=True) draws from its own stream, so evaluating never changes training.
@@ -575,7 +576,18 @@ class RLAP(SeparateActorLearningRate):
         if self._fit_calls % FIT_EVERY == 0:
             self._score_newest_transition(targets)
 
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """As SB3's; an MO-Gymnasium env is wrapped in ``LinearReward`` first, as at construction."""
+        super().set_env(scalarize_mo_env(env, self.verbose), force_reset)  # type: ignore[arg-type]
+
+    def load_replay_buffer(self, *args: Any, **kwargs: Any) -> None:
+        super().load_replay_buffer(*args, **kwargs)
+        # The loaded rewards were merged into the saved statistics when they were first stored.
+        self._stats_pos = self.replay_buffer.pos
+
     def _score_newest_transition(self, targets: RewardTargets) -> None:
+        if self.replay_buffer.size() == 0:
+            return
         row = (self.replay_buffer.pos - 1) % self.replay_buffer.buffer_size
         obs = self.replay_buffer.observations[row]
         if self._vec_normalize_env is not None:
