@@ -156,3 +156,15 @@ def test_soft_update_is_sb3_polyak_update_bit_for_bit() -> None:
         update(0.01)
         polyak_update(source.parameters(), sb3.parameters(), 0.01)
     _assert_same(list(ours.parameters()), list(sb3.parameters()))
+
+
+def test_every_source_folder_is_an_installed_package() -> None:
+    from setuptools import find_packages
+
+    root = PLANNERS.parent
+    folders = {
+        ".".join(path.parent.relative_to(root.parent).parts)
+        for path in root.rglob("*.py")
+        if "__pycache__" not in path.parts
+    }
+    assert folders <= set(find_packages(str(root.parent), include=["sb3_rlap*"]))
