@@ -13,7 +13,9 @@ the MSD imitation of the planned actions.
 
 For RLAP-MOP it also records where the planner's actions went: which bounded dimension put each planned state
 in danger, how large the planned actions are against the policy's own (noisy) ones, how the critic values them
-against the policy's, and how often a training episode failed within 10 steps of a planned step.
+against the policy's, how often a training episode failed within 10 steps of a planned step, and at what share
+of the planned states RLAP's blind-model check found the reward model unable to tell actions apart, per
+objective.
 """
 
 from __future__ import annotations
@@ -90,8 +92,17 @@ class PlannedSteps:
     def __init__(self, model: Any) -> None:
         self.model = model
         self.rows: list[dict[str, Any]] = []
+        self.blind = np.zeros(model.reward_dim, dtype=np.int64)
         self._plan = model._plan
         model._plan = self
+        count_blind = model._count_blind
+
+        def counted(obs: th.Tensor) -> None:  # RLAP's own blind-model check, totalled over training
+            before = model._blind_counts.copy()
+            count_blind(obs)
+            self.blind += model._blind_counts - before
+
+        model._count_blind = counted
 
     def __call__(self, obs, raw_obs, policy_actions, rng, check_blind=False):  # type: ignore[no-untyped-def]
         actions, rows, pareto = self._plan(obs, raw_obs, policy_actions, rng, check_blind)
@@ -134,6 +145,7 @@ def planned_summary(spy: PlannedSteps, failure_steps: list[int], obs_dim: int) -
         "same_sign_as_policy": float(np.mean([row["same_sign"] for row in rows])),
         "q_plan_minus_q_policy": float(np.mean([row["q_gain"] for row in rows])),
         "failure_within_10_steps": float(np.mean(followed)),
+        "blind_share_by_objective": (spy.blind / len(rows)).round(3).tolist(),
     }
 
 
@@ -196,16 +208,16 @@ def main() -> None:
         print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
         print(
             "| seed | planned | triggered by dim | only a velocity | mean abs plan / policy | plan saturated | "
-            "same sign | Q(plan) - Q(policy) | failure within 10 steps |"
+            "same sign | Q(plan) - Q(policy) | failure within 10 steps | blind share per objective |"
         )
-        print("|---:|---:|---|---:|---|---:|---:|---:|---:|")
+        print("|---:|---:|---|---:|---|---:|---:|---:|---:|---|")
         for row in planned:
             only = "—" if row["only_velocity"] is None else f"{row['only_velocity']:.2f}"
             print(
                 f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | {only} | "
                 f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
                 f"{row['same_sign_as_policy']:.2f} | {row['q_plan_minus_q_policy']:.3f} | "
-                f"{row['failure_within_10_steps']:.2f} |"
+                f"{row['failure_within_10_steps']:.2f} | {row['blind_share_by_objective']} |"
             )
     if args.out:
         with open(args.out, "w") as file:
