@@ -20,3 +20,6 @@ done
 # Where the planner's actions went (README of docs/results.md).
 python benchmarks/cartpole_diagnosis.py --env $v1 --seeds 3 --out benchmarks/v1/cartpole_diagnosis.json \
   > benchmarks/v1/cartpole_diagnosis_result.txt
+python benchmarks/cartpole_diagnosis.py --env sb3_rlap/MOCartPole-v0 --seeds 3 \
+  > benchmarks/v1/cartpole_diagnosis_v0_comparison.txt
+python benchmarks/v1/selection/summarize.py > benchmarks/v1/selection/summary.md
