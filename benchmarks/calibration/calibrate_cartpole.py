@@ -6,7 +6,7 @@
     python benchmarks/calibration/calibrate_cartpole.py table
 
 **DDPG only** (SPEC section 3): ``sb3_rlap.DDPGBaseline`` with exactly the hyperparameters of the
-``sb3_rlap/MOCartPole-v0`` entry of ``sb3_rlap/hyperparams/ddpg.yml`` (read here with ``yaml.safe_load``), trained
+``sb3_rlap/MOCartPole-v0`` entry of ``sb3_rlap/hyperparams/ddpg.yml`` (``load_hyperparams``), trained
 for the entry's 6000 steps on a candidate's cart-pole, then its final deterministic policy evaluated on 20 episodes
 (env ``i`` reset with seed ``10000 + i``): SR = fraction with ``info["is_success"]`` on the last step, ER = the
 discounted return (gamma 0.99) of the scalar reward ``r_p + r_c``. RLAP is never run here.
@@ -31,15 +31,15 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import torch as th
-import yaml
-from stable_baselines3.common.noise import NormalActionNoise
+
+from sb3_rlap.experiments.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET
+from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results_cartpole.jsonl")
 BOUNDS_OUT = os.path.join(HERE, "velocity_bounds_cartpole.json")
-DDPG_YML = os.path.join(HERE, "..", "..", "sb3_rlap", "hyperparams", "ddpg.yml")
 HP_ENTRY = "sb3_rlap/MOCartPole-v0"
-EVAL_EPISODES, EVAL_SEED_OFFSET, ER_GAMMA = 20, 10000, 0.99
+EVAL_EPISODES = 20
 
 # Every candidate tried, as overrides of v0's constructor defaults (bound_theta 0.3 rad, bound_x 0.8 m,
 # max_force 30 N, dt 0.02 s, init_noise 0.05). Appended to as the search went on; never edited.
@@ -60,8 +60,15 @@ CANDIDATES: dict[str, dict[str, float]] = {
 
 
 def hyperparams(entry: str = HP_ENTRY) -> dict[str, Any]:
-    with open(DDPG_YML) as file:
-        return dict(yaml.safe_load(file)[entry])
+    return load_hyperparams("ddpg", entry)
+
+
+def make_baseline(params: dict[str, Any], env: Any, seed: int) -> Any:
+    """The DDPG baseline with ``params`` (an entry of ddpg.yml), built as the benchmark builds it."""
+    from sb3_rlap import DDPGBaseline
+
+    kwargs, extra = model_kwargs(params, action_dim=int(np.prod(env.action_space.shape)))
+    return DDPGBaseline(extra["policy"], env, seed=seed, device="cpu", verbose=0, **kwargs)
 
 
 def make_env(constants: dict[str, float] | None) -> Any:
@@ -89,28 +96,9 @@ def train_and_evaluate(
     ``last_step(env, info)``, if given, returns numbers about each evaluation episode's last step; their means
     over the episodes are added to the result.
     """
-    from sb3_rlap import DDPGBaseline
-
     params = hyperparams(entry)
     env = make(constants)
-    action_dim = int(np.prod(env.action_space.shape))
-    model = DDPGBaseline(
-        params["policy"],
-        env,
-        policy_kwargs=eval(params["policy_kwargs"], {"th": th, "dict": dict}),
-        learning_rate=float(params["learning_rate"]),
-        actor_learning_rate=float(params["actor_learning_rate"]),
-        gamma=float(params["gamma"]),
-        buffer_size=int(params["buffer_size"]),
-        batch_size=int(params["batch_size"]),
-        learning_starts=int(params["learning_starts"]),
-        tau=float(params["tau"]),
-        action_noise=NormalActionNoise(np.zeros(action_dim), float(params["noise_std"]) * np.ones(action_dim)),
-        seed=seed,
-        device="cpu",
-        verbose=0,
-    )
-    assert params["noise_type"] == "normal"
+    model = make_baseline(params, env, seed)
     model.learn(int(params["n_timesteps"]))
     returns, successes, lengths, failed, fail_theta, fail_x = [], [], [], 0, 0, 0
     extra: list[dict[str, float]] = []

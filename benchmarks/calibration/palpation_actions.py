@@ -16,11 +16,10 @@ import sys
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.noise import NormalActionNoise
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import calibrate_palpation as cp
-from calibrate_cartpole import hyperparams
+from calibrate_cartpole import hyperparams, make_baseline
 
 
 def main() -> None:
@@ -29,24 +28,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     th.set_num_threads(1)
-    from sb3_rlap import DDPGBaseline
-
     constants, params = cp.CANDIDATES[args.candidate], hyperparams(cp.HP_ENTRY)
-    model = DDPGBaseline(
-        params["policy"],
-        cp.make_env(constants),
-        policy_kwargs=eval(params["policy_kwargs"], {"th": th, "dict": dict}),
-        learning_rate=float(params["learning_rate"]),
-        actor_learning_rate=float(params["actor_learning_rate"]),
-        gamma=float(params["gamma"]),
-        buffer_size=int(params["buffer_size"]),
-        batch_size=int(params["batch_size"]),
-        learning_starts=int(params["learning_starts"]),
-        tau=float(params["tau"]),
-        action_noise=NormalActionNoise(np.zeros(7), float(params["noise_std"]) * np.ones(7)),
-        seed=args.seed,
-        device="cpu",
-    )
+    model = make_baseline(params, cp.make_env(constants), args.seed)
     env = cp.make_env(constants)
     obs, _ = env.reset(seed=10000)
     print("untrained actor:", np.round(model.predict(obs, deterministic=True)[0], 2))
