@@ -102,3 +102,17 @@ def test_sigmoid_rejects_rewards_outside_the_unit_interval_at_construction():
     with pytest.raises(ValueError, match=r"info\['vector_reward'\] spans \[-0.5, 1\]"):
         check_reward_range("sigmoid", th.tensor([[-0.5, 1.0]]), "info['vector_reward']")
     check_reward_range("log", th.tensor([[-0.5, 3.0]]), "anything")  # only the sigmoid head is bounded
+
+
+def test_reward_optimizer_steps_foreach_by_default_with_the_same_parameters_as_the_loop():
+    models = []
+    for optimizer_kwargs in (None, {"foreach": False}):
+        policy_kwargs = dict(net_arch=[16], reward_optimizer_kwargs=optimizer_kwargs)
+        model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(policy_kwargs=policy_kwargs))
+        model.learn(300)  # construction seeds the global generators, so each model learns before the next
+        models.append(model)
+    default, loop = (model.policy.reward_model for model in models)
+    assert default.optimizer.defaults["foreach"] is True
+    assert loop.optimizer.defaults["foreach"] is False  # the user's choice is kept
+    for fast, slow in zip(default.parameters(), loop.parameters()):
+        assert th.equal(fast, slow)

@@ -107,7 +107,7 @@ def load_results() -> list[dict[str, Any]]:
         return [json.loads(line) for line in file if line.strip()]
 
 
-def run(names: list[str], seeds: list[int]) -> None:
+def run(names: list[str], seeds: list[int], stage: str) -> None:
     th.set_num_threads(1)
     done = {json.dumps([r["constants"], r["seed"]]) for r in load_results()}
     for name in names:
@@ -118,7 +118,7 @@ def run(names: list[str], seeds: list[int]) -> None:
             start = time.perf_counter()
             metrics = train_and_evaluate(constants, seed, make=make_env, entry=HP_ENTRY, last_step=last_step)
             metrics = {k: v for k, v in metrics.items() if k not in ("failed_theta", "failed_x")}
-            row = {"stage": "screen", "candidate": name, "constants": constants, "seed": seed, "steps": 10000}
+            row = {"stage": stage, "candidate": name, "constants": constants, "seed": seed, "steps": 10000}
             row.update(metrics, wall_seconds=round(time.perf_counter() - start, 1))
             with open(RESULTS, "a") as file:
                 file.write(json.dumps(row) + "\n")
@@ -156,9 +156,10 @@ def main() -> None:
     parser.add_argument("command", choices=["screen", "table"])
     parser.add_argument("--candidates", nargs="+", default=None)
     parser.add_argument("--seeds", nargs="+", type=int, default=None)
+    parser.add_argument("--stage", default="screen", help="label of the runs in the results file (screen, confirm)")
     args = parser.parse_args()
     if args.command == "screen":
-        run(args.candidates or list(CANDIDATES), args.seeds or [0, 1, 2])
+        run(args.candidates or list(CANDIDATES), args.seeds or [0, 1, 2], args.stage)
     else:
         print(table())
 
