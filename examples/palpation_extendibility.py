@@ -6,8 +6,8 @@ dangerous region, from 15, 20 and 25 mm (harder: a longer approach and less time
 random initial noise. Its Fig. 5 plots the force F, the normal distance dn and the angle d_alpha over the episode,
 marking successes with circles and failures with triangles; the policy with planning extends to the harder starts.
 
-This script reproduces that experiment on ``sb3_rlap/Palpation-v0`` (the documented surrogate of the paper's
-system, see ``sb3_rlap.envs.palpation``):
+This script reproduces that experiment on ``sb3_rlap/Palpation-v1`` (``--env``; v1 is v0, the documented surrogate
+of the paper's system in ``sb3_rlap.envs.palpation``, with the constants closest to the paper's DDPG level):
 
 1. trains ``RLAP_MOP`` on the 15 mm task with the settings of ``sb3_rlap/hyperparams/rlap_mop.yml`` (the paper's:
    actor and critic learning rates 2.5e-5, ``lambda_c = 3e-4``, ``N = 50``, planning on rF, rn, r_alpha; 10000 steps),
@@ -26,6 +26,7 @@ Run (about 10 minutes on one CPU core with the paper's 10000 steps)::
     python examples/palpation_extendibility.py                                   # train, save, evaluate, plot
     python examples/palpation_extendibility.py --timesteps 2000 --episodes 4     # a quick look
     python examples/palpation_extendibility.py --model runs/palpation_extendibility/model.zip   # evaluate only
+    python examples/palpation_extendibility.py --env sb3_rlap/Palpation-v0 --out benchmarks/palpation_extendibility
 
 The trained model is saved to ``--model-out`` (default ``OUT/model.zip``; ``--model-out none`` skips saving).
 """
@@ -49,7 +50,7 @@ from sb3_rlap.envs.palpation import MOPalpationEnv
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 from sb3_rlap.planners import PLANNER_BACKENDS
 
-ENV_ID = "sb3_rlap/Palpation-v0"
+DEFAULT_ENV_ID = "sb3_rlap/Palpation-v1"
 TRAIN_D_BEGIN_MM = 15.0
 EVAL_DISTANCES_MM = (15.0, 20.0, 25.0)
 ER_GAMMA = 0.99  # SPEC section 2 (the benchmark's ER)
@@ -80,10 +81,10 @@ class ProgressCallback(BaseCallback):
         return True
 
 
-def build_model(seed: int, planner_backend: str) -> tuple[RLAP_MOP, int]:
-    """RLAP-MOP with the palpation entry of ``rlap_mop.yml`` on the 15 mm task; returns it and ``n_timesteps``."""
-    hyperparams = load_hyperparams("rlap_mop", ENV_ID)
-    env = gym.make(ENV_ID, d_begin=TRAIN_D_BEGIN_MM / 1e3)
+def build_model(env_id: str, seed: int, planner_backend: str) -> tuple[RLAP_MOP, int]:
+    """RLAP-MOP with the ``env_id`` entry of ``rlap_mop.yml`` on the 15 mm task; returns it and ``n_timesteps``."""
+    hyperparams = load_hyperparams("rlap_mop", env_id)
+    env = gym.make(env_id, d_begin=TRAIN_D_BEGIN_MM / 1e3)
     kwargs, extra = model_kwargs(hyperparams, env.action_space.shape[0])  # type: ignore[index]
     model = RLAP_MOP(extra["policy"], env, seed=seed, planner_backend=planner_backend, **kwargs)
     return model, int(extra["n_timesteps"])
@@ -101,9 +102,9 @@ def failure_reason(info: dict[str, Any], base: MOPalpationEnv) -> str:
     return "+".join(crossed)
 
 
-def run_episode(model: RLAP_MOP, d_begin_mm: float, seed: int, plan: bool) -> dict[str, Any]:
+def run_episode(model: RLAP_MOP, env_id: str, d_begin_mm: float, seed: int, plan: bool) -> dict[str, Any]:
     """One deterministic episode from ``d_begin_mm``; returns its trace (F [N], dn [mm], d_alpha [deg]) and metrics."""
-    env = gym.make(ENV_ID, d_begin=d_begin_mm / 1e3)
+    env = gym.make(env_id, d_begin=d_begin_mm / 1e3)
     base: MOPalpationEnv = env.unwrapped  # type: ignore[assignment]
     obs, info = env.reset(seed=seed)
     if plan:
@@ -139,14 +140,14 @@ def run_episode(model: RLAP_MOP, d_begin_mm: float, seed: int, plan: bool) -> di
     }
 
 
-def evaluate(model: RLAP_MOP, distances: list[float], n_episodes: int) -> list[dict[str, Any]]:
+def evaluate(model: RLAP_MOP, env_id: str, distances: list[float], n_episodes: int) -> list[dict[str, Any]]:
     """Every (distance, planning) cell: its episodes and summary metrics."""
     seeds = [EVAL_SEED_OFFSET + i for i in range(n_episodes)]
     cells = []
     for d_begin in distances:
         for plan, label in MODES:
             start = time.perf_counter()
-            episodes = [run_episode(model, d_begin, seed, plan) for seed in seeds]
+            episodes = [run_episode(model, env_id, d_begin, seed, plan) for seed in seeds]
             returns = [e["ER"] for e in episodes]
             failures: dict[str, int] = {}
             for e in episodes:
@@ -188,7 +189,7 @@ def format_table(cells: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot(cells: list[dict[str, Any]], path: str, title: str) -> None:
+def plot(cells: list[dict[str, Any]], env_id: str, path: str, title: str) -> None:
     """Fig. 5 layout: rows policy / policy + planning, columns the distances; F, dn, d_alpha stacked in each panel."""
     import matplotlib
 
@@ -196,7 +197,7 @@ def plot(cells: list[dict[str, Any]], path: str, title: str) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    base: MOPalpationEnv = gym.make(ENV_ID).unwrapped  # type: ignore[assignment]
+    base: MOPalpationEnv = gym.make(env_id).unwrapped  # type: ignore[assignment]
     fd, tol = base.desired_force, base.success_tolerance * base.desired_force
     bounds = (base.bound_force, base.bound_normal * 1e3, np.degrees(base.bound_angle))
     quantities = (("force", "F [N]"), ("dn_mm", "dn [mm]"), ("d_alpha_deg", r"d$\alpha$ [deg]"))
@@ -272,6 +273,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter
     )
+    parser.add_argument("--env", default=DEFAULT_ENV_ID, help=f"palpation env id (default {DEFAULT_ENV_ID})")
     parser.add_argument("--timesteps", type=int, default=None, help="training steps (default: the yml's, 10000)")
     parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per cell (default 10)")
@@ -299,10 +301,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         timesteps, train_seconds = int(model.num_timesteps), None
         args.seed = model.seed
     else:
-        model, default_timesteps = build_model(args.seed, args.planner_backend)
+        model, default_timesteps = build_model(args.env, args.seed, args.planner_backend)
         timesteps = default_timesteps if args.timesteps is None else args.timesteps
         print(
-            f"Training RLAP-MOP on {ENV_ID} (d_begin = {TRAIN_D_BEGIN_MM:g} mm) for {timesteps} steps, seed "
+            f"Training RLAP-MOP on {args.env} (d_begin = {TRAIN_D_BEGIN_MM:g} mm) for {timesteps} steps, seed "
             f"{args.seed}: actor lr {model.actor_learning_rate:g}, critic lr {model.learning_rate:g}, lambda_c "
             f"{model.msd_coef_growth:g}, N = {model.population_size}, planning objectives {model.planning_objectives}",
             flush=True,
@@ -316,7 +318,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     last_seed = EVAL_SEED_OFFSET + args.episodes - 1
     print(f"Evaluating {args.episodes} episodes per cell (seeds {EVAL_SEED_OFFSET}..{last_seed})")
     eval_start = time.perf_counter()
-    cells = evaluate(model, args.distances, args.episodes)
+    cells = evaluate(model, args.env, args.distances, args.episodes)
     eval_seconds = time.perf_counter() - eval_start
 
     table = format_table(cells)
@@ -324,7 +326,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.model:
         source += f", loaded from {args.model}"
     header = (
-        f"RLAP-MOP trained on {ENV_ID} from 15 mm ({source}, planner {args.planner_backend}); deterministic policy "
+        f"RLAP-MOP trained on {args.env} from 15 mm ({source}, planner {args.planner_backend}); deterministic policy "
         f"with and without planning at inference, {args.episodes} episodes per cell (env seeds "
         f"{EVAL_SEED_OFFSET}..{EVAL_SEED_OFFSET + args.episodes - 1}, the same for both modes)."
     )
@@ -342,7 +344,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"{training}, evaluation {eval_seconds:.0f} s. Figure: `extendibility.png`.\n"
         )
     summary = {
-        "env_id": ENV_ID,
+        "env_id": args.env,
         "train_d_begin_mm": TRAIN_D_BEGIN_MM,
         "timesteps": timesteps,
         "seed": args.seed,
@@ -351,14 +353,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "episodes": args.episodes,
         "eval_seeds": [EVAL_SEED_OFFSET + i for i in range(args.episodes)],
         "er_gamma": ER_GAMMA,
-        "hyperparams": {k: repr(v) for k, v in load_hyperparams("rlap_mop", ENV_ID).items()},
+        "hyperparams": {k: repr(v) for k, v in load_hyperparams("rlap_mop", args.env).items()},
         "train_seconds": train_seconds,
         "eval_seconds": eval_seconds,
         "cells": cells,
     }
     with open(os.path.join(args.out, "extendibility.json"), "w") as file:
         json.dump(summary, file, indent=1)
-    plot(cells, os.path.join(args.out, "extendibility.png"), f"Palpation extendibility (cf. paper Fig. 5): {source}")
+    plot(cells, args.env, os.path.join(args.out, "extendibility.png"), f"Palpation extendibility (cf. paper Fig. 5): {source}")
     elapsed = time.perf_counter() - start
     print(f"\nWrote {args.out}/extendibility.md, extendibility.json, extendibility.png ({elapsed:.0f} s)")
     return summary

@@ -99,3 +99,27 @@ def test_palpation_v0_defaults_unchanged_by_the_calibration_arguments():
     slow = MOPalpationEnv(max_lateral_speed=0.001, obs_scale=[100.0] * 3 + [1.0] * 3 + [100.0])
     np.testing.assert_array_equal(slow.max_velocities, [0.001, 0.001, 0.008] + [0.2] * 3 + [0.002])
     np.testing.assert_allclose(slow.state_bounds[1, [0, 1, 3, 4]], [0.5, 0.5, 0.3, 0.3])
+
+
+@pytest.mark.parametrize("env_id", ["sb3_rlap/Palpation-v1", "sb3_rlap/mo-palpation-v1"])
+def test_palpation_v1_is_v0_with_the_calibrated_bound_and_rotation_speed(env_id):
+    from sb3_rlap.envs.palpation import MOPalpationEnv
+
+    v1 = gym.make(env_id).unwrapped
+    v0 = MOPalpationEnv()
+    assert v1.bound_normal == 0.01 and v0.bound_normal == 0.005
+    np.testing.assert_array_equal(v1.max_velocities, [0.008] * 3 + [0.05] * 3 + [0.002])
+    np.testing.assert_allclose(v1.state_bounds[1, :2], [10.0, 10.0])  # planning from 8 mm of lateral offset
+    # Everything else is v0's: the same start and the same step under the same action.
+    same = MOPalpationEnv(bound_normal=0.01, max_angular_speed=0.05)
+    obs, _ = v1.reset(seed=5)
+    np.testing.assert_array_equal(obs, same.reset(seed=5)[0])
+    action = np.full(7, 0.5, dtype=np.float32)
+    np.testing.assert_array_equal(v1.step(action)[0], same.step(action)[0])
+
+
+def test_palpation_v1_has_the_v0_hyperparameters_for_every_algorithm():
+    from sb3_rlap.experiments.hyperparams import load_hyperparams
+
+    for algo in ("ddpg", "rlap_sop", "rlap_mop"):
+        assert load_hyperparams(algo, "sb3_rlap/Palpation-v1") == load_hyperparams(algo, "sb3_rlap/Palpation-v0")

@@ -30,6 +30,7 @@ _TASKS = {
     "MOCartPole-v0": ("mo-cartpole-v0", "sb3_rlap.envs.cartpole:MOCartPoleEnv"),
     "MOCartPole-v1": ("mo-cartpole-v1", "sb3_rlap.envs.cartpole:MOCartPoleV1Env"),
     "Palpation-v0": ("mo-palpation-v0", "sb3_rlap.envs.palpation:MOPalpationEnv"),
+    "Palpation-v1": ("mo-palpation-v1", "sb3_rlap.envs.palpation:MOPalpationV1Env"),
 }
 
 

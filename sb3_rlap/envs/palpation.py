@@ -559,6 +559,21 @@ class MOPalpationEnv(gym.Env):
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
+class MOPalpationV1Env(MOPalpationEnv):
+    """Palpation-v1: v0 with the constants closest to the paper's DDPG level (issue 12, ``docs/calibration.md``).
+
+    Registered as ``sb3_rlap/mo-palpation-v1`` (this class) and ``sb3_rlap/Palpation-v1`` (scalarised). Only two
+    constructor defaults differ from :class:`MOPalpationEnv` (v0): ``bound_normal = 10 mm`` (v0: 5 mm) and
+    ``max_angular_speed = 0.05 rad/s`` (v0: 0.2 rad/s). The target was the paper's DDPG at SR ~0.17 after 10000
+    steps; no candidate of the DDPG-only search (``benchmarks/calibration/calibrate_palpation.py``) reached an SR
+    above 0, so v1 is the candidate whose DDPG ER came closest to the paper's 3.37: 4.32 (std 2.46) over 10
+    seeds, SR 0, against v0's 1.60. Every argument can still be overridden.
+    """
+
+    def __init__(self, bound_normal: float = 0.01, max_angular_speed: float = 0.05, **kwargs: Any) -> None:
+        super().__init__(bound_normal=bound_normal, max_angular_speed=max_angular_speed, **kwargs)
+
+
 def proportional_controller(obs: np.ndarray, env: gym.Env, gain: float = 1.0) -> np.ndarray:
     """A proportional law on the known geometry: release the tendon, align the finger, press to ``Fd``.
 

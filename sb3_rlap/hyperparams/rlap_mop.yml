@@ -72,3 +72,11 @@ sb3_rlap/Palpation-v0: &palpation
 sb3_rlap/mo-palpation-v0:
   <<: *palpation
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
+
+# v1 (docs/calibration.md): the same settings; the env's constants closest to the paper's DDPG level.
+sb3_rlap/Palpation-v1:
+  <<: *palpation
+
+sb3_rlap/mo-palpation-v1:
+  <<: *palpation
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward
