@@ -360,7 +360,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     with open(os.path.join(args.out, "extendibility.json"), "w") as file:
         json.dump(summary, file, indent=1)
-    plot(cells, args.env, os.path.join(args.out, "extendibility.png"), f"Palpation extendibility (cf. paper Fig. 5): {source}")
+    plot(
+        cells,
+        args.env,
+        os.path.join(args.out, "extendibility.png"),
+        f"Palpation extendibility (cf. paper Fig. 5): {source}",
+    )
     elapsed = time.perf_counter() - start
     print(f"\nWrote {args.out}/extendibility.md, extendibility.json, extendibility.png ({elapsed:.0f} s)")
     return summary
