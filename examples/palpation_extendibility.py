@@ -305,7 +305,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         timesteps = default_timesteps if args.timesteps is None else args.timesteps
         print(
             f"Training RLAP-MOP on {args.env} (d_begin = {TRAIN_D_BEGIN_MM:g} mm) for {timesteps} steps, seed "
-            f"{args.seed}: actor lr {model.actor_learning_rate:g}, critic lr {model.learning_rate:g}, lambda_c "
+            f"{args.seed}: actor lr {model.actor_lr_schedule(1.0):g}, critic lr {model.lr_schedule(1.0):g}, lambda_c "
             f"{model.msd_coef_growth:g}, N = {model.population_size}, planning objectives {model.planning_objectives}",
             flush=True,
         )
