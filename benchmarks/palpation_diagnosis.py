@@ -1,0 +1,139 @@
+"""Where palpation's training episodes fail, and whether RLAP's dangerous region saw them coming.
+
+    python benchmarks/palpation_diagnosis.py [--env sb3_rlap/Palpation-v1] [--seeds 3] [--out FILE]
+
+Trains DDPG and RLAP-MOP (torch planner) with the package's palpation settings (10000 steps) and records, for every
+training episode, how it ended (success, time limit, or the bound it crossed: F, dn or d_alpha) and whether any of
+its states lay in the dangerous region (some ``|s_i| > 0.8 bound_i`` of ``state_bounds``) before it ended. The
+palpation task bounds the lateral offset per coordinate (``|x|, |y| <= bound_n``) in ``state_bounds`` but ends an
+episode on the radial distance ``dn = sqrt(x^2 + y^2) > bound_n``. The box ``|x|, |y| < 0.8 bound_n`` outside the
+dangerous region reaches out to a radius of ``0.8 sqrt(2) bound_n = 1.13 bound_n``, beyond the failure circle: a
+diagonal drift can fail on ``dn`` with both coordinates below 80 % of their bound, and the planner is never asked. For RLAP-MOP the planned steps are summarised as in
+``cartpole_diagnosis.py`` (the same spy on ``model._plan``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cartpole_diagnosis import PlannedSteps, planned_summary
+
+from sb3_rlap.common.danger_region import DangerRegion
+from sb3_rlap.experiments.benchmark.runner import make_env_factory
+from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
+from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
+
+ENV_ID = "sb3_rlap/Palpation-v1"
+
+
+class EpisodeEnds(BaseCallback):
+    """Per training episode: how it ended and whether any of its states was in the dangerous region."""
+
+    def __init__(self, danger: DangerRegion, base: Any) -> None:
+        super().__init__()
+        self.danger, self.base = danger, base
+        self.ends: list[dict[str, Any]] = []
+        self._in_danger = False
+        self.failure_steps: list[int] = []
+
+    def _on_step(self) -> bool:
+        done, info = bool(self.locals["dones"][0]), self.locals["infos"][0]
+        obs = info["terminal_observation"] if done else self.locals["new_obs"][0]
+        # The terminal state itself counts only if the planner could have acted there: it cannot, so leave it out.
+        if not done:
+            self._in_danger |= bool(self.danger(obs[None])[0])
+        if done:
+            base = self.base
+            crossed = [
+                name
+                for name, value, bound in (
+                    ("F", info["force"], base.bound_force),
+                    ("dn", info["dn"], base.bound_normal),
+                    ("d_alpha", info["d_alpha"], base.bound_angle),
+                )
+                if value > bound
+            ]
+            failed = not info.get("TimeLimit.truncated", False) and not info.get("is_success", False) and crossed
+            self.ends.append({"failed": bool(failed), "crossed": "+".join(crossed), "saw_danger": self._in_danger})
+            if failed:
+                self.failure_steps.append(int(self.num_timesteps))
+            self._in_danger = False
+        return True
+
+
+def diagnose(env_id: str, algo: str, seed: int) -> dict[str, Any]:
+    overrides: dict[str, Any] = {} if algo == "ddpg" else {"planner_backend": "torch"}
+    params = resolve_hyperparams([algo], env_id, overrides=overrides)[0][algo]
+    env = make_env_factory(env_id, None)()
+    base = env.unwrapped
+    kwargs, _ = model_kwargs(params, action_dim=env.action_space.shape[0])  # type: ignore[index]
+    danger = DangerRegion(base.state_bounds, float(params.get("danger_fraction", 0.8)))  # type: ignore[attr-defined]
+    model = algorithms()[algo]("MlpPolicy", env, seed=seed, device="cpu", **kwargs)
+    spy = PlannedSteps(model) if algo != "ddpg" else None
+    callback = EpisodeEnds(danger, base)
+    model.learn(int(params["n_timesteps"]), callback=callback)
+    failures = [end for end in callback.ends if end["failed"]]
+    planned = planned_summary(spy, callback.failure_steps, len(danger.center)) if spy is not None else {}
+    planned.pop("only_velocity", None)
+    return {
+        "algo": algo,
+        "seed": seed,
+        "episodes": len(callback.ends),
+        "failures": len(failures),
+        "failed_on": dict(Counter(end["crossed"] for end in failures)),
+        "failures_never_in_danger": sum(not end["saw_danger"] for end in failures),
+        "dn_failures_never_in_danger": sum(not end["saw_danger"] and "dn" in end["crossed"] for end in failures),
+        "planned_steps": int(getattr(model, "total_planned_steps", 0)),
+        **planned,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default=ENV_ID)
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--out", default=None, help="also write the rows as JSON here")
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    rows = [diagnose(args.env, algo, seed) for algo in ("ddpg", "rlap_mop") for seed in range(args.seeds)]
+    print(f"{args.env}, the package's settings, 10000 training steps; failures: training episodes ended by a bound")
+    print("| algorithm | seed | episodes | failures | failed on | failures never in danger (of them dn) | planned |")
+    print("|---|---:|---:|---:|---|---:|---:|")
+    for row in rows:
+        on = ", ".join(f"{k}: {v}" for k, v in sorted(row["failed_on"].items()))
+        print(
+            f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['failures']} | {on} | "
+            f"{row['failures_never_in_danger']} ({row['dn_failures_never_in_danger']}) | {row['planned_steps']} |"
+        )
+    planned = [row for row in rows if "planned_states" in row]
+    if planned:
+        print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
+        print(
+            "| seed | planned | triggered by dim | mean abs plan / policy | plan saturated | Q(plan) - Q(policy) | "
+            "failure within 10 steps | blind share per objective |"
+        )
+        print("|---:|---:|---|---|---:|---:|---:|---|")
+        for row in planned:
+            print(
+                f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | "
+                f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
+                f"{row['q_plan_minus_q_policy']:.3f} | {row['failure_within_10_steps']:.2f} | "
+                f"{row['blind_share_by_objective']} |"
+            )
+    if args.out:
+        with open(args.out, "w") as file:
+            json.dump({"settings": vars(args), "rows": rows}, file, indent=1)
+
+
+if __name__ == "__main__":
+    main()
