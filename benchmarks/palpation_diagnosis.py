@@ -8,8 +8,8 @@ its states lay in the dangerous region (some ``|s_i| > 0.8 bound_i`` of ``state_
 palpation task bounds the lateral offset per coordinate (``|x|, |y| <= bound_n``) in ``state_bounds`` but ends an
 episode on the radial distance ``dn = sqrt(x^2 + y^2) > bound_n``. The box ``|x|, |y| < 0.8 bound_n`` outside the
 dangerous region reaches out to a radius of ``0.8 sqrt(2) bound_n = 1.13 bound_n``, beyond the failure circle: a
-diagonal drift can fail on ``dn`` with both coordinates below 80 % of their bound, and the planner is never asked. For RLAP-MOP the planned steps are summarised as in
-``cartpole_diagnosis.py`` (the same spy on ``model._plan``).
+diagonal drift can fail on ``dn`` with both coordinates below 80 % of their bound, and the planner is never asked.
+For RLAP-MOP the planned steps are summarised as in ``cartpole_diagnosis.py`` (the same spy on ``model._plan``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ import sys
 from collections import Counter
 from typing import Any
 
-import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 

@@ -12,7 +12,8 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
    the CUDA figures (batch 1, 16 and 256) when CUDA is available;
 3. the torch backend's tensor operations per generation (kernels and views, the reward model's
-   own excluded).
+   own excluded);
+4. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
 
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
 rewards of random cart-pole transitions, at states of the dangerous region, with a critic of the
@@ -241,22 +242,24 @@ def _time_planner(model) -> list[float]:
     return total
 
 
-def _make(name: str, seed: int) -> Any:
+def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
     """The model of one end-to-end run: SB3 defaults but for the settings of the comparison."""
     from stable_baselines3 import DDPG
+    from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.noise import NormalActionNoise
 
     from sb3_rlap import RLAP_MOP, RLAP_SOP
 
-    noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
+    noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))  # SB3 vectorises it for n_envs > 1
     settings: dict[str, Any] = dict(
-        policy_kwargs=dict(net_arch=[50]), learning_starts=200, action_noise=noise, seed=seed, device="cpu"
+        policy_kwargs=dict(net_arch=[50]), learning_starts=200, action_noise=noise, seed=seed, device=device
     )
+    env = make_vec_env(CARTPOLE, n_envs=n_envs, seed=seed)
     if name == "DDPG":
-        return DDPG("MlpPolicy", CARTPOLE, **settings)
+        return DDPG("MlpPolicy", env, **settings)
     algorithm, backend = name.split(", ")
     cls = RLAP_MOP if algorithm == "RLAP-MOP" else RLAP_SOP
-    return cls("MlpPolicy", CARTPOLE, planner_backend=backend, **settings)
+    return cls("MlpPolicy", env, planner_backend=backend, **settings)
 
 
 E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
@@ -267,20 +270,26 @@ E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RL
 E2E_CHUNK = 250
 
 
-def end_to_end(steps: int, seed: int = 0) -> float:
+def end_to_end(
+    steps: int, seed: int = 0, runs: tuple[str, ...] = E2E_RUNS, n_envs: int = 1, device: str = "cpu"
+) -> float:
     """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds.
 
     All runs live in one process and train ``E2E_CHUNK`` steps at a time in turn (``learn(...,
-    reset_num_timesteps=False)``, the same training as one ``learn`` call), each chunk timed.
+    reset_num_timesteps=False)``, the same training as one ``learn`` call), each chunk timed. With
+    ``n_envs`` envs a step is one step of every env (SB3's ``num_timesteps`` counts them all).
     """
-    print(f"End to end: {steps} training steps on {CARTPOLE}, seed {seed}, one CPU thread; SB3 defaults but")
-    print(f"net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1); runs interleaved in chunks of {E2E_CHUNK}")
+    where = "one CPU thread" if device == "cpu" else f"{th.cuda.get_device_name()} (CUDA)"
+    print(f"End to end: {steps} training steps on {CARTPOLE} x {n_envs} env(s), seed {seed}, {where}; SB3 defaults")
+    print(
+        f"but net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1); runs interleaved in chunks of {E2E_CHUNK}"
+    )
     header = f"{'run':<20}{'wall s':>8}{'x DDPG':>8}{'target':>8}{'planned':>9}{'planner s':>11}"
     header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
     print(header)
     print("-" * len(header))
     targets = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
-    models = {name: _make(name, seed) for name in E2E_RUNS}
+    models = {name: _make(name, seed, n_envs, device) for name in runs}
     planner_times = {name: _time_planner(model) for name, model in models.items()}
     walls = dict.fromkeys(models, 0.0)
     for done in range(0, steps, E2E_CHUNK):
@@ -341,6 +350,9 @@ def main() -> None:
         return
     step = ddpg_step_ms(args.steps) if args.skip_e2e else end_to_end(args.steps)
     plan_table(args.repeats, step)
+    if th.cuda.is_available() and not args.skip_e2e:
+        print()
+        end_to_end(args.steps, runs=("DDPG", "RLAP-MOP, torch"), n_envs=16, device="cuda")
 
 
 if __name__ == "__main__":
