@@ -9,6 +9,7 @@ SR the share of episodes that last 200 steps.
     python examples/train_cartpole.py                      # RLAP-MOP, 6000 steps, seed 0
     python examples/train_cartpole.py --algo ddpg          # the paper's DDPG baseline
     python examples/train_cartpole.py --planner-backend torch --timesteps 20000
+    python examples/train_cartpole.py --env sb3_rlap/MOCartPole-v0     # the first reconstruction
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ import sb3_rlap
 from sb3_rlap.experiments.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
 from sb3_rlap.experiments.hyperparams import algorithms, load_hyperparams, model_kwargs
 
-ENV_ID = "sb3_rlap/MOCartPole-v0"
+DEFAULT_ENV_ID = "sb3_rlap/MOCartPole-v1"  # calibrated to the paper's DDPG level (docs/calibration.md)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default=DEFAULT_ENV_ID, help="cart-pole version (default v1)")
     parser.add_argument("--algo", default="rlap_mop", choices=sorted(algorithms()))
     parser.add_argument("--timesteps", type=int, default=None, help="default: the paper's 6000")
     parser.add_argument("--seed", type=int, default=0)
@@ -37,19 +39,19 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(1)  # the networks are tiny: threads cost more than they give
 
-    kwargs, extra = model_kwargs(load_hyperparams(args.algo, ENV_ID), action_dim=1)
+    kwargs, extra = model_kwargs(load_hyperparams(args.algo, args.env), action_dim=1)
     if args.planner_backend is not None and args.algo != "ddpg":
         kwargs["planner_backend"] = args.planner_backend
     model = algorithms()[args.algo](
-        extra["policy"], ENV_ID, seed=args.seed, tensorboard_log=os.path.join(args.out, "tensorboard"), **kwargs
+        extra["policy"], args.env, seed=args.seed, tensorboard_log=os.path.join(args.out, "tensorboard"), **kwargs
     )
     timesteps = args.timesteps or int(extra["n_timesteps"])
-    print(f"sb3_rlap {sb3_rlap.__version__}: training {args.algo} on {ENV_ID} for {timesteps} steps (seed {args.seed})")
+    print(f"sb3_rlap {sb3_rlap.__version__}: training {args.algo} on {args.env}, {timesteps} steps, seed {args.seed}")
     model.learn(timesteps, progress_bar=True, tb_log_name=args.algo)
     path = os.path.join(args.out, f"{args.algo}_cartpole_seed{args.seed}.zip")
     model.save(path)
 
-    envs = [gym.make(ENV_ID) for _ in range(args.eval_episodes)]
+    envs = [gym.make(args.env) for _ in range(args.eval_episodes)]
     seeds = [EVAL_SEED_OFFSET + i for i in range(args.eval_episodes)]
     metrics = evaluate(model, envs, seeds)
     best = max_discounted_return(envs[0])
