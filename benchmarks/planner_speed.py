@@ -6,8 +6,9 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    ``learning_starts=200``, ``NormalActionNoise(0, 0.1)``, every other argument SB3's default):
    the ``learn`` wall time of SB3's own ``DDPG`` and of RLAP-MOP and RLAP-SOP with each planner
    backend, each over DDPG's, the planned fraction of the steps, the time inside the planner and
-   the DDPG step time (``learn`` wall time / steps), the unit of everything below;
-2. milliseconds per plan (population 50, 20 generations) in DDPG steps: torch NSGA-II at batch 1
+   the DDPG step time (``learn`` wall time / steps), the unit of the "DDPG steps/plan" column;
+2. milliseconds per plan (population 50, 20 generations) in DDPG steps (SB3 DDPG's step timed again,
+   interleaved with the plans, as the unit of this table): torch NSGA-II at batch 1
    with a ``[50]`` and with SB3's default ``[400, 300]`` reward model and critic, pymoo NSGA-II at
    batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
    the CUDA figures (batch 1, 16 and 256) when CUDA is available;
@@ -18,11 +19,11 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
 rewards of random cart-pole transitions, at states of the dangerous region, with a critic of the
 same shape for the final selection. Machine speed varies from hour to hour; ratios taken in the
-same process do not (much), so the plan table is in units of the DDPG step measured in the same run.
+same process do not (much), so the plans are in units of a DDPG step timed in the same process, in turn with them.
 
 Usage::
 
-    python benchmarks/planner_speed.py [--steps 4000] [--skip-e2e] [--repeats 15] [--profile]
+    python benchmarks/planner_speed.py [--steps 4000] [--seed 0] [--skip-e2e] [--repeats 15] [--profile]
 
 ``--profile`` instead prints the top cProfile entries (by internal time) of an RLAP-MOP (torch) run.
 """
@@ -32,6 +33,7 @@ from __future__ import annotations
 import argparse
 import collections
 import functools
+import random
 import statistics
 import time
 from collections.abc import Callable
@@ -109,15 +111,17 @@ def planner(backend: str, n_generations: int = GENERATIONS, kind: str = "mop") -
 
 
 def timings(runs: dict[str, Callable[[], object]], repeats: dict[str, int]) -> dict[str, dict[str, float]]:
-    """Milliseconds per call of each run, interleaved so that changes in the machine's load hit all
-    runs alike: median and best process CPU time (on one thread, the work done, whoever else takes
-    the CPU meanwhile) and median wall-clock time."""
+    """Milliseconds per call of each run, interleaved (in a rotating order) so that changes in the
+    machine's load hit all runs alike: median and best process CPU time (on one thread, the work
+    done, whoever else takes the CPU meanwhile) and median wall-clock time."""
     for run in runs.values():
         run()  # warm-up
     cpu: dict[str, list[float]] = {name: [] for name in runs}
     wall: dict[str, list[float]] = {name: [] for name in runs}
+    names = list(runs)
     for i in range(max(repeats.values())):
-        for name, run in runs.items():
+        for name in names[i % len(names) :] + names[: i % len(names)]:  # rotating, as in end_to_end
+            run = runs[name]
             if i < repeats[name]:
                 start_cpu, start_wall = time.process_time(), time.perf_counter()
                 run()
@@ -166,8 +170,13 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
     return sum(kernels.values()), sum(v for k, v in per_gen.items() if k in VIEW_OPS), kernels
 
 
-def plan_table(repeats: int, ddpg_step_ms: float | None) -> None:
-    """Milliseconds per plan and, given the DDPG step time, plan cost in DDPG steps."""
+#: SB3 DDPG steps per timed ``learn`` call of the plan table's unit, interleaved with the plans.
+UNIT_STEPS = 100
+
+
+def plan_table(repeats: int) -> None:
+    """Milliseconds per plan and plan cost in DDPG steps, the DDPG step timed between the plans (the machine's
+    speed drifts within minutes, so a unit measured before the plans would not be the plans' unit)."""
     small, states = cartpole_problem(net_arch=(50,))
     large, _ = cartpole_problem(net_arch=(400, 300))
     rng = np.random.default_rng(0)
@@ -187,11 +196,16 @@ def plan_table(repeats: int, ddpg_step_ms: float | None) -> None:
         name: functools.partial(p.plan, states[:batch], model, rng) for name, (p, model, batch) in rows.items()
     }
     reps = {name: max(3, repeats // batch) for name, (_, _, batch) in rows.items()}
+    ddpg = _make("DDPG", 0)
+    ddpg.learn(400)  # past learning_starts: every timed step trains
+    runs["DDPG"] = functools.partial(ddpg.learn, UNIT_STEPS, reset_num_timesteps=False)
+    reps["DDPG"] = repeats
     result = timings(runs, reps)
+    ddpg_step_ms = result.pop("DDPG")["wall"] / UNIT_STEPS
     print(f"\nPlan time: population {POPULATION} x {GENERATIONS} generations, cart-pole reward model and critic")
     print("(5 -> net_arch -> 2 / 1, log rewards) at dangerous states; one CPU thread; medians of interleaved repeats")
-    unit = f"{ddpg_step_ms:.2f} ms" if ddpg_step_ms else "not measured"
-    print(f"(wall); DDPG step = {unit}\n")
+    print(f"(wall); DDPG step = {ddpg_step_ms:.2f} ms: SB3 DDPG's learn() wall time per step, timed in calls of")
+    print(f"{UNIT_STEPS} steps interleaved with the plans\n")
     header = f"{'planner, reward model and critic':<34}{'batch':>6}{'ms/plan':>10}{'CPU ms':>9}{'DDPG steps':>12}"
     header += f"{'target':>8}"
     print(header)
@@ -199,7 +213,7 @@ def plan_table(repeats: int, ddpg_step_ms: float | None) -> None:
     targets = {"torch NSGA-II, [50]": "1.5", "torch NSGA-II, [400, 300]": "3", "pymoo NSGA-II, [50]": "15"}
     for name, (_, _, batch) in rows.items():
         t = result[name]
-        steps = f"{t['wall'] / ddpg_step_ms:.2f}" if ddpg_step_ms else "-"
+        steps = f"{t['wall'] / ddpg_step_ms:.2f}"
         label = name.replace(", batch 16", "")
         print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{steps:>12}{targets.get(name, ''):>8}")
 
@@ -220,6 +234,26 @@ def plan_table(repeats: int, ddpg_step_ms: float | None) -> None:
     kernels, views, by_name = ops_per_generation(small, states[:1])
     print(f"\nTorch NSGA-II tensor operations per generation, reward model excluded: {kernels} kernels + {views} views")
     print("  " + ", ".join(f"{name} {count}" for name, count in sorted(by_name.items())))
+
+
+class GlobalRandomState:
+    """The global random generators SB3 draws from (NumPy's, for the action noise and replay sampling; torch's;
+    Python's), kept per run: swapped in around each of its chunks, so that interleaved runs train exactly as
+    each would alone."""
+
+    def __init__(self) -> None:
+        self.save()
+
+    def save(self) -> None:
+        self.states = (np.random.get_state(), th.get_rng_state(), random.getstate())
+        self.cuda = th.cuda.get_rng_state_all() if th.cuda.is_available() else None
+
+    def restore(self) -> None:
+        np.random.set_state(self.states[0])
+        th.set_rng_state(self.states[1])
+        random.setstate(self.states[2])
+        if self.cuda is not None:
+            th.cuda.set_rng_state_all(self.cuda)
 
 
 def _time_planner(model) -> list[float]:
@@ -276,8 +310,9 @@ def end_to_end(
     """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds.
 
     All runs live in one process and train ``E2E_CHUNK`` steps at a time in turn (``learn(...,
-    reset_num_timesteps=False)``, the same training as one ``learn`` call), each chunk timed. With
-    ``n_envs`` envs a step is one step of every env (SB3's ``num_timesteps`` counts them all).
+    reset_num_timesteps=False)`` with the run's own global random state swapped in: the same training as
+    one ``learn`` call), each chunk timed, in an order that rotates from round to round. With ``n_envs``
+    envs a step is one step of every env (SB3's ``num_timesteps`` counts them all).
     """
     where = "one CPU thread" if device == "cpu" else f"{th.cuda.get_device_name()} (CUDA)"
     print(f"End to end: {steps} training steps on {CARTPOLE} x {n_envs} env(s), seed {seed}, {where}; SB3 defaults")
@@ -289,14 +324,22 @@ def end_to_end(
     print(header)
     print("-" * len(header))
     targets = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
-    models = {name: _make(name, seed, n_envs, device) for name in runs}
+    models, randoms = {}, {}
+    for name in runs:
+        models[name] = _make(name, seed, n_envs, device)
+        randoms[name] = GlobalRandomState()  # as seeded by the constructor
     planner_times = {name: _time_planner(model) for name, model in models.items()}
     walls = dict.fromkeys(models, 0.0)
-    for done in range(0, steps, E2E_CHUNK):
-        for name, model in models.items():
+    names = list(models)
+    for round_, done in enumerate(range(0, steps, E2E_CHUNK)):
+        # The order rotates each round: a run's place in the round changes its time by a few percent here.
+        for name in names[round_ % len(names) :] + names[: round_ % len(names)]:
+            model = models[name]
+            randoms[name].restore()
             start = time.perf_counter()
             model.learn(min(E2E_CHUNK, steps - done), reset_num_timesteps=done == 0)
             walls[name] += time.perf_counter() - start
+            randoms[name].save()
     ddpg_wall = walls["DDPG"]
     step_ms = 1e3 * ddpg_wall / steps
     for name, model in models.items():
@@ -329,17 +372,11 @@ def profile(steps: int, top: int, seed: int = 0) -> None:
     pstats.Stats(profiler).sort_stats("cumulative").print_stats(top)
 
 
-def ddpg_step_ms(steps: int, seed: int = 0) -> float:
-    model = _make("DDPG", seed)
-    start = time.perf_counter()
-    model.learn(steps)
-    return 1e3 * (time.perf_counter() - start) / steps
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=4000, help="training steps of the end-to-end runs")
-    parser.add_argument("--skip-e2e", action="store_true", help="no end-to-end runs (DDPG's step is still timed)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the end-to-end runs (default 0)")
+    parser.add_argument("--skip-e2e", action="store_true", help="no end-to-end runs, only the plan table")
     parser.add_argument("--repeats", type=int, default=15, help="timed repeats per configuration at batch 1")
     parser.add_argument("--profile", action="store_true", help="only a cProfile of an RLAP-MOP (torch) run")
     parser.add_argument("--top", type=int, default=25, help="cProfile entries printed with --profile")
@@ -348,11 +385,12 @@ def main() -> None:
     if args.profile:
         profile(args.steps, args.top)
         return
-    step = ddpg_step_ms(args.steps) if args.skip_e2e else end_to_end(args.steps)
-    plan_table(args.repeats, step)
+    if not args.skip_e2e:
+        end_to_end(args.steps, args.seed)
+    plan_table(args.repeats)
     if th.cuda.is_available() and not args.skip_e2e:
         print()
-        end_to_end(args.steps, runs=("DDPG", "RLAP-MOP, torch"), n_envs=16, device="cuda")
+        end_to_end(args.steps, args.seed, runs=("DDPG", "RLAP-MOP, torch"), n_envs=16, device="cuda")
 
 
 if __name__ == "__main__":
