@@ -149,6 +149,27 @@ def planned_summary(spy: PlannedSteps, failure_steps: list[int], obs_dim: int) -
     }
 
 
+def print_planned_steps(rows: list[dict[str, Any]]) -> None:
+    """The table of :func:`planned_summary` for the rows that planned ("only a velocity": cart-pole only)."""
+    planned = [row for row in rows if "planned_states" in row]
+    if not planned:
+        return
+    print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
+    print(
+        "| seed | planned | triggered by dim | only a velocity | mean abs plan / policy | plan saturated | "
+        "same sign | Q(plan) - Q(policy) | failure within 10 steps | blind share per objective |"
+    )
+    print("|---:|---:|---|---:|---|---:|---:|---:|---:|---|")
+    for row in planned:
+        only = "—" if row["only_velocity"] is None else f"{row['only_velocity']:.2f}"
+        print(
+            f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | {only} | "
+            f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
+            f"{row['same_sign_as_policy']:.2f} | {row['q_plan_minus_q_policy']:.3f} | "
+            f"{row['failure_within_10_steps']:.2f} | {row['blind_share_by_objective']} |"
+        )
+
+
 def diagnose(env_id: str, algo: str, seed: int, actor_lr: float, danger_fraction: float) -> dict[str, Any]:
     overrides: dict[str, Any] = {"planner_backend": "torch", "danger_fraction": danger_fraction}
     if algo == "ddpg":
@@ -203,22 +224,7 @@ def main() -> None:
             f"{row['mean_episode_length']:.1f} | {row['danger_entries']} | {row['rescued']} | "
             f"{row['full_force_could_rescue']} |"
         )
-    planned = [row for row in rows if "planned_states" in row]
-    if planned:
-        print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
-        print(
-            "| seed | planned | triggered by dim | only a velocity | mean abs plan / policy | plan saturated | "
-            "same sign | Q(plan) - Q(policy) | failure within 10 steps | blind share per objective |"
-        )
-        print("|---:|---:|---|---:|---|---:|---:|---:|---:|---|")
-        for row in planned:
-            only = "—" if row["only_velocity"] is None else f"{row['only_velocity']:.2f}"
-            print(
-                f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | {only} | "
-                f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
-                f"{row['same_sign_as_policy']:.2f} | {row['q_plan_minus_q_policy']:.3f} | "
-                f"{row['failure_within_10_steps']:.2f} | {row['blind_share_by_objective']} |"
-            )
+    print_planned_steps(rows)
     if args.out:
         with open(args.out, "w") as file:
             json.dump({"settings": vars(args), "rows": rows}, file, indent=1)

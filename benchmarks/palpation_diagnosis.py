@@ -9,7 +9,7 @@ palpation task bounds the lateral offset per coordinate (``|x|, |y| <= bound_n``
 episode on the radial distance ``dn = sqrt(x^2 + y^2) > bound_n``. The box ``|x|, |y| < 0.8 bound_n`` outside the
 dangerous region reaches out to a radius of ``0.8 sqrt(2) bound_n = 1.13 bound_n``, beyond the failure circle: a
 diagonal drift can fail on ``dn`` with both coordinates below 80 % of their bound, and the planner is never asked.
-For RLAP-MOP the planned steps are summarised as in ``cartpole_diagnosis.py`` (the same spy on ``model._plan``).
+For RLAP-MOP the planned steps are summarised as in ``cartpole_diagnosis.py`` (the same spy and table).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cartpole_diagnosis import PlannedSteps, planned_summary
+from cartpole_diagnosis import PlannedSteps, planned_summary, print_planned_steps
 
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.experiments.benchmark.runner import make_env_factory
@@ -83,7 +83,6 @@ def diagnose(env_id: str, algo: str, seed: int) -> dict[str, Any]:
     model.learn(int(params["n_timesteps"]), callback=callback)
     failures = [end for end in callback.ends if end["failed"]]
     planned = planned_summary(spy, callback.failure_steps, len(danger.center)) if spy is not None else {}
-    planned.pop("only_velocity", None)
     return {
         "algo": algo,
         "seed": seed,
@@ -114,21 +113,7 @@ def main() -> None:
             f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['failures']} | {on} | "
             f"{row['failures_never_in_danger']} ({row['dn_failures_never_in_danger']}) | {row['planned_steps']} |"
         )
-    planned = [row for row in rows if "planned_states" in row]
-    if planned:
-        print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
-        print(
-            "| seed | planned | triggered by dim | mean abs plan / policy | plan saturated | Q(plan) - Q(policy) | "
-            "failure within 10 steps | blind share per objective |"
-        )
-        print("|---:|---:|---|---|---:|---:|---:|---|")
-        for row in planned:
-            print(
-                f"| {row['seed']} | {row['planned_states']} | {row['triggered_by_dim']} | "
-                f"{row['mean_abs_plan']:.2f} / {row['mean_abs_policy']:.2f} | {row['saturated_plan']:.2f} | "
-                f"{row['q_plan_minus_q_policy']:.3f} | {row['failure_within_10_steps']:.2f} | "
-                f"{row['blind_share_by_objective']} |"
-            )
+    print_planned_steps(rows)
     if args.out:
         with open(args.out, "w") as file:
             json.dump({"settings": vars(args), "rows": rows}, file, indent=1)
