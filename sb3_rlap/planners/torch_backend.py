@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch as th
@@ -324,28 +325,8 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
     (other parameters: :class:`MultiObjectivePlanner`)
     """
 
-    def __init__(
-        self,
-        action_dim: int,
-        population_size: int,
-        n_generations: int,
-        planning_objectives: list[int],
-        primary_objective: int,
-        n_candidates: int,
-        selection: str,
-        objective_weights: np.ndarray,
-        max_fronts: int = MAX_FRONTS,
-    ) -> None:
-        super().__init__(
-            action_dim,
-            population_size,
-            n_generations,
-            planning_objectives,
-            primary_objective,
-            n_candidates,
-            selection,
-            objective_weights,
-        )
+    def __init__(self, *args: Any, max_fronts: int = MAX_FRONTS, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         if max_fronts < 1:
             raise ValueError(f"max_fronts must be >= 1, got {max_fronts}")
         self.max_fronts = max_fronts

@@ -651,6 +651,22 @@ class RLAP(SeparateActorLearningRate):
         msd = ((actor_actions - planned_actions) ** 2).sum(dim=1).mean()
         return self.current_msd_coef * msd, msd.item()
 
+    def _actor_step(
+        self, actor_loss: th.Tensor, imitation: tuple[th.Tensor, th.Tensor] | None, msd_losses: list[float]
+    ) -> float:
+        """One actor step on the base's ``actor_loss`` plus, with ``imitation`` (the actor's actions at the planned
+        states, the planned actions), the MSD term; returns the loss, checked before the step."""
+        if imitation is not None:
+            term, msd = self._msd_term(*imitation)
+            actor_loss = actor_loss + term
+            msd_losses.append(msd)
+        value = self._checked("actor loss", actor_loss)
+        actor = self.actor  # type: ignore[attr-defined]
+        actor.optimizer.zero_grad()
+        actor_loss.backward()
+        actor.optimizer.step()
+        return value
+
     def _record_rlap_losses(self, reward_losses: list[float], msd_losses: list[float]) -> None:
         if reward_losses and not np.isnan(reward_losses).all():
             self.logger.record("rlap/reward_model_loss", np.nanmean(reward_losses))

@@ -45,7 +45,8 @@ class SACUpdates(RLAP, SAC):
         planned = self._planned_batch()
 
         ent_coef_losses, ent_coefs = [], []
-        actor_losses, critic_losses, reward_losses, msd_losses = [], [], [], []
+        actor_losses, critic_losses, reward_losses = [], [], []
+        msd_losses: list[float] = []
         for gradient_step in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discounts = data.discounts if data.discounts is not None else self.gamma
@@ -83,14 +84,8 @@ class SACUpdates(RLAP, SAC):
 
             min_q_pi, _ = th.min(th.cat(self.critic(data.observations, actions_pi), dim=1), dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_q_pi).mean()
-            if planned is not None:
-                term, msd = self._msd_term(self.actor(planned[0], deterministic=True), planned[1])
-                actor_loss = actor_loss + term
-                msd_losses.append(msd)
-            actor_losses.append(self._checked("actor loss", actor_loss))
-            self.actor.optimizer.zero_grad()
-            actor_loss.backward()
-            self.actor.optimizer.step()
+            imitation = None if planned is None else (self.actor(planned[0], deterministic=True), planned[1])
+            actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
             if gradient_step % self.target_update_interval == 0:
                 self._soft_update(self.tau)

@@ -33,7 +33,8 @@ class TD3Updates(RLAP, TD3):
         self._prepare_reward_fit()
         planned = self._planned_batch()
 
-        critic_losses, actor_losses, reward_losses, msd_losses = [], [], [], []
+        critic_losses, actor_losses, reward_losses = [], [], []
+        msd_losses: list[float] = []
         for _ in range(gradient_steps):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
@@ -64,14 +65,8 @@ class TD3Updates(RLAP, TD3):
                 actor_obs = data.observations if planned is None else th.cat([data.observations, planned[0]])
                 actor_actions = self.actor(actor_obs)
                 actor_loss = -self.critic.q1_forward(data.observations, actor_actions[:n_batch]).mean()
-                if planned is not None:
-                    term, msd = self._msd_term(actor_actions[n_batch:], planned[1])
-                    actor_loss = actor_loss + term
-                    msd_losses.append(msd)
-                actor_losses.append(self._checked("actor loss", actor_loss))
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
-                self.actor.optimizer.step()
+                imitation = None if planned is None else (actor_actions[n_batch:], planned[1])
+                actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
                 self._soft_update(self.tau)
                 polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
