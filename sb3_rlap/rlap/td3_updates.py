@@ -60,12 +60,15 @@ class TD3Updates(RLAP, TD3):
 
             if self._n_updates % self.policy_delay == 0:
                 # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12), with one
-                # actor forward pass over the minibatch and the planned states together.
-                n_batch = len(data.observations)
-                actor_obs = data.observations if planned is None else th.cat([data.observations, planned[0]])
-                actor_actions = self.actor(actor_obs)
-                actor_loss = -self.critic.q1_forward(data.observations, actor_actions[:n_batch]).mean()
-                imitation = None if planned is None else (actor_actions[n_batch:], planned[1])
+                # actor forward pass over the minibatch and the planned states together (split, not
+                # sliced: one gradient concatenation in the backward pass instead of two zero-padded copies).
+                if planned is None:
+                    batch_actions, imitation = self.actor(data.observations), None
+                else:
+                    both = self.actor(th.cat([data.observations, planned[0]]))
+                    batch_actions, at_planned = both.split([len(data.observations), len(planned[0])])
+                    imitation = (at_planned, planned[1])
+                actor_loss = -self.critic.q1_forward(data.observations, batch_actions).mean()
                 actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
                 self._soft_update(self.tau)
