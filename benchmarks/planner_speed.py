@@ -11,10 +11,14 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    interleaved with the plans, as the unit of this table): torch NSGA-II at batch 1
    with a ``[50]`` and with SB3's default ``[400, 300]`` reward model and critic, pymoo NSGA-II at
    batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
-   the CUDA figures (batch 1, 16 and 256) when CUDA is available;
+   the CUDA figures (batch 1, 16 and 256) when CUDA is available; and in the same unit RLAP's additions
+   to every gradient step: the reward model's regression step, and the imitation term (RLAP's gradient
+   step less one with ``lambda = 0``);
 3. the torch backend's tensor operations per generation (kernels and views, the reward model's
    own excluded);
-4. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
+4. each run's floor in DDPG steps per step (1 + the reward-model step + the imitation term + planned
+   fraction x plan cost) beside its measured time over DDPG's;
+5. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
 
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
 rewards of random cart-pole transitions, at states of the dangerous region, with a critic of the
@@ -45,9 +49,11 @@ from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
 from sb3_rlap.planners import Planner, PlanningModel, make_mop_planner, make_sop_planner
+from sb3_rlap.planners.torch_backend import TorchNSGA2Planner
 
 POPULATION, GENERATIONS = 50, 20
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
+LEARNING_STARTS = 200
 VIEW_OPS = {"alias", "as_strided", "expand", "permute", "reshape", "select", "slice", "split", "squeeze", "t"}
 VIEW_OPS |= {"transpose", "unbind", "unsqueeze", "view", "_unsafe_view", "split_with_sizes", "detach"}
 
@@ -161,6 +167,7 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
     counts = []
     for n_gen in (3, 4):
         search = planner("torch", n_gen)
+        assert isinstance(search, TorchNSGA2Planner)
         counter.counts.clear()
         with counter:
             search.search(obs, quiet, np.random.default_rng(0))
@@ -172,11 +179,30 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
 
 #: SB3 DDPG steps per timed ``learn`` call of the plan table's unit, interleaved with the plans.
 UNIT_STEPS = 100
+REWARD_STEP = "reward-model step"
+IMITATION = "imitation term"
+#: The plan-table row of each end-to-end run's planner (population 50 x 20 generations, batch 1, [50]).
+PLAN_ROWS = {
+    "RLAP-MOP, torch": "torch NSGA-II, [50]",
+    "RLAP-MOP, pymoo": "pymoo NSGA-II, [50]",
+    "RLAP-SOP, torch": "torch GA, [50]",
+    "RLAP-SOP, pymoo": "pymoo GA, [50]",
+}
 
 
-def plan_table(repeats: int) -> None:
+def _train_without_imitation(model: Any, gradient_steps: int) -> None:
+    """``model.train`` with ``lambda = 0``: no MSD term (and no planned states) in the actor's loss."""
+    msd_coef, model.current_msd_coef = model.current_msd_coef, 0.0
+    try:
+        model.train(gradient_steps, model.batch_size)
+    finally:
+        model.current_msd_coef = msd_coef
+
+
+def plan_table(repeats: int) -> dict[str, float]:
     """Milliseconds per plan and plan cost in DDPG steps, the DDPG step timed between the plans (the machine's
-    speed drifts within minutes, so a unit measured before the plans would not be the plans' unit)."""
+    speed drifts within minutes, so a unit measured before the plans would not be the plans' unit), and RLAP's
+    additions to a gradient step in the same unit; returns each row's cost in DDPG steps."""
     small, states = cartpole_problem(net_arch=(50,))
     large, _ = cartpole_problem(net_arch=(400, 300))
     rng = np.random.default_rng(0)
@@ -200,8 +226,23 @@ def plan_table(repeats: int) -> None:
     ddpg.learn(400)  # past learning_starts: every timed step trains
     runs["DDPG"] = functools.partial(ddpg.learn, UNIT_STEPS, reset_num_timesteps=False)
     reps["DDPG"] = repeats
+    # RLAP's two additions to every gradient step: the reward model's regression step on the critic's minibatch,
+    # and the imitation term on the actor (RLAP's gradient step with it, less one with lambda = 0).
+    rlap = _make("RLAP-MOP, torch", 0)
+    rlap.learn(3000)  # by then it holds H = 64 planned pairs
+    rlap.policy.set_training_mode(True)
+    minibatch = rlap.replay_buffer.sample(rlap.batch_size)
+    runs[REWARD_STEP] = lambda: [rlap._train_reward_model(minibatch) for _ in range(UNIT_STEPS)]
+    runs[IMITATION] = functools.partial(rlap.train, UNIT_STEPS, rlap.batch_size)
+    runs["no imitation"] = functools.partial(_train_without_imitation, rlap, UNIT_STEPS)
+    for name in (REWARD_STEP, IMITATION, "no imitation"):
+        reps[name] = repeats
     result = timings(runs, reps)
     ddpg_step_ms = result.pop("DDPG")["wall"] / UNIT_STEPS
+    added_ms = {
+        REWARD_STEP: result.pop(REWARD_STEP)["wall"] / UNIT_STEPS,
+        IMITATION: (result.pop(IMITATION)["wall"] - result.pop("no imitation")["wall"]) / UNIT_STEPS,
+    }
     print(f"\nPlan time: population {POPULATION} x {GENERATIONS} generations, cart-pole reward model and critic")
     print("(5 -> net_arch -> 2 / 1, log rewards) at dangerous states; one CPU thread; medians of interleaved repeats")
     print(f"(wall); DDPG step = {ddpg_step_ms:.2f} ms: SB3 DDPG's learn() wall time per step, timed in calls of")
@@ -211,11 +252,17 @@ def plan_table(repeats: int) -> None:
     print(header)
     print("-" * len(header))
     targets = {"torch NSGA-II, [50]": "1.5", "torch NSGA-II, [400, 300]": "3", "pymoo NSGA-II, [50]": "15"}
+    units = {}
     for name, (_, _, batch) in rows.items():
         t = result[name]
-        steps = f"{t['wall'] / ddpg_step_ms:.2f}"
+        units[name] = t["wall"] / ddpg_step_ms
         label = name.replace(", batch 16", "")
-        print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{steps:>12}{targets.get(name, ''):>8}")
+        print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{units[name]:>12.2f}{targets.get(name, ''):>8}")
+    pairs = len(rlap.planned_pairs)
+    print(f"\nRLAP's additions to a gradient step (batch {rlap.batch_size}, [50], {pairs} planned pairs):")
+    for name, ms in added_ms.items():
+        units[name] = ms / ddpg_step_ms
+        print(f"  {name}: {ms:.3f} ms = {units[name]:.2f} DDPG steps")
 
     if th.cuda.is_available():
         cuda_model, cuda_states = cartpole_problem(device="cuda")
@@ -234,6 +281,7 @@ def plan_table(repeats: int) -> None:
     kernels, views, by_name = ops_per_generation(small, states[:1])
     print(f"\nTorch NSGA-II tensor operations per generation, reward model excluded: {kernels} kernels + {views} views")
     print("  " + ", ".join(f"{name} {count}" for name, count in sorted(by_name.items())))
+    return units
 
 
 class GlobalRandomState:
@@ -286,7 +334,7 @@ def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
 
     noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))  # SB3 vectorises it for n_envs > 1
     settings: dict[str, Any] = dict(
-        policy_kwargs=dict(net_arch=[50]), learning_starts=200, action_noise=noise, seed=seed, device=device
+        policy_kwargs=dict(net_arch=[50]), learning_starts=LEARNING_STARTS, action_noise=noise, seed=seed, device=device
     )
     env = make_vec_env(CARTPOLE, n_envs=n_envs, seed=seed)
     if name == "DDPG":
@@ -297,6 +345,8 @@ def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
 
 
 E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
+#: Issue 14's targets: training time over SB3 DDPG's.
+E2E_TARGETS = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
 
 
 #: The end-to-end runs advance in chunks of this many steps, round robin, so that the machine's load
@@ -306,8 +356,8 @@ E2E_CHUNK = 250
 
 def end_to_end(
     steps: int, seed: int = 0, runs: tuple[str, ...] = E2E_RUNS, n_envs: int = 1, device: str = "cpu"
-) -> float:
-    """Training wall time of each run over SB3 DDPG's; returns DDPG's step time in milliseconds.
+) -> dict[str, tuple[float, float]]:
+    """Training wall time of each run over SB3 DDPG's; returns each run's ``(time over DDPG's, planned fraction)``.
 
     All runs live in one process and train ``E2E_CHUNK`` steps at a time in turn (``learn(...,
     reset_num_timesteps=False)`` with the run's own global random state swapped in: the same training as
@@ -323,7 +373,6 @@ def end_to_end(
     header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
     print(header)
     print("-" * len(header))
-    targets = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
     models, randoms = {}, {}
     for name in runs:
         models[name] = _make(name, seed, n_envs, device)
@@ -345,7 +394,7 @@ def end_to_end(
     for name, model in models.items():
         wall, planner_time = walls[name], planner_times[name]
         planned = getattr(model, "total_planned_steps", 0)
-        row = f"{name:<20}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{targets.get(name, ''):>8}{planned / steps:>9.1%}"
+        row = f"{name:<20}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{E2E_TARGETS.get(name, ''):>8}{planned / steps:>9.1%}"
         row += f"{planner_time[0]:>11.2f}"
         if planner_time[1]:
             per_plan = 1e3 * planner_time[0] / planner_time[1]
@@ -353,7 +402,8 @@ def end_to_end(
         print(row)
     print(f"DDPG step: {step_ms:.3f} ms ({steps} steps in {ddpg_wall:.1f} s). 'planner s': time inside planner.plan;")
     print("the rest of RLAP's extra time is its other work (reward-model fit, imitation term, danger test).")
-    return step_ms
+    planned_share = {name: getattr(model, "total_planned_steps", 0) / steps for name, model in models.items()}
+    return {name: (walls[name] / ddpg_wall, planned_share[name]) for name in models}
 
 
 def profile(steps: int, top: int, seed: int = 0) -> None:
@@ -372,6 +422,25 @@ def profile(steps: int, top: int, seed: int = 0) -> None:
     pstats.Stats(profiler).sort_stats("cumulative").print_stats(top)
 
 
+def floor_table(e2e: dict[str, tuple[float, float]], units: dict[str, float], steps: int) -> None:
+    """Each run's floor, in SB3 DDPG steps per step: DDPG's own step, plus the reward model's regression step and
+    the imitation term on the steps that train, plus the planned fraction times the cost of a plan, against its
+    measured time over DDPG's."""
+    trains = (steps - LEARNING_STARTS) / steps
+    print(f"\nFloor per step, in DDPG steps: 1 (DDPG's step) + {trains:.2f} (the share of steps that train) x")
+    print("(reward-model step + imitation term) + planned share x plan: RLAP's mathematics as they are, nothing")
+    print("else (danger test, logging) counted")
+    header = f"{'run':<20}{'planned':>9}{'plan':>8}{'reward':>8}{'imitate':>9}{'floor':>8}{'measured':>10}{'target':>8}"
+    print(header)
+    print("-" * len(header))
+    reward, imitation = units[REWARD_STEP], units[IMITATION]
+    for name, row in PLAN_ROWS.items():
+        ratio, planned = e2e[name]
+        floor = 1.0 + trains * (reward + imitation) + planned * units[row]
+        line = f"{name:<20}{planned:>9.1%}{units[row]:>8.2f}{reward:>8.2f}{imitation:>9.2f}{floor:>8.2f}"
+        print(line + f"{ratio:>10.2f}{E2E_TARGETS[name]:>8}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=4000, help="training steps of the end-to-end runs")
@@ -385,9 +454,10 @@ def main() -> None:
     if args.profile:
         profile(args.steps, args.top)
         return
-    if not args.skip_e2e:
-        end_to_end(args.steps, args.seed)
-    plan_table(args.repeats)
+    e2e = None if args.skip_e2e else end_to_end(args.steps, args.seed)
+    units = plan_table(args.repeats)
+    if e2e is not None:
+        floor_table(e2e, units, args.steps)
     if th.cuda.is_available() and not args.skip_e2e:
         print()
         end_to_end(args.steps, args.seed, runs=("DDPG", "RLAP-MOP, torch"), n_envs=16, device="cuda")
