@@ -11,13 +11,13 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    interleaved with the plans, as the unit of this table): torch NSGA-II at batch 1
    with a ``[50]`` and with SB3's default ``[400, 300]`` reward model and critic, pymoo NSGA-II at
    batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
-   the CUDA figures (batch 1, 16 and 256) when CUDA is available; and in the same unit RLAP's additions
-   to every gradient step: the reward model's regression step, and the imitation term (RLAP's gradient
-   step less one with ``lambda = 0``);
+   the CUDA figures (batch 1, 16 and 256) when CUDA is available; and in the same unit RLAP's gradient
+   step over DDPG's and its two additions to it: the reward model's regression step, and the imitation
+   term (RLAP's gradient step less one with ``lambda = 0``);
 3. the torch backend's tensor operations per generation (kernels and views, the reward model's
    own excluded);
-4. each run's floor in DDPG steps per step (1 + the reward-model step + the imitation term + planned
-   fraction x plan cost) beside its measured time over DDPG's;
+4. each run's floor in DDPG steps per step (1 + RLAP's gradient step over DDPG's + planned fraction x
+   plan cost) beside its measured time over DDPG's;
 5. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
 
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
@@ -116,10 +116,11 @@ def planner(backend: str, n_generations: int = GENERATIONS, kind: str = "mop") -
     )
 
 
-def timings(runs: dict[str, Callable[[], object]], repeats: dict[str, int]) -> dict[str, dict[str, float]]:
+def timings(runs: dict[str, Callable[[], object]], repeats: dict[str, int]) -> dict[str, dict[str, Any]]:
     """Milliseconds per call of each run, interleaved (in a rotating order) so that changes in the
     machine's load hit all runs alike: median and best process CPU time (on one thread, the work
-    done, whoever else takes the CPU meanwhile) and median wall-clock time."""
+    done, whoever else takes the CPU meanwhile), median wall-clock time, and every repeat's wall time in order
+    (repeat ``i`` of two runs were timed one after the other: their difference is a paired one)."""
     for run in runs.values():
         run()  # warm-up
     cpu: dict[str, list[float]] = {name: [] for name in runs}
@@ -134,7 +135,12 @@ def timings(runs: dict[str, Callable[[], object]], repeats: dict[str, int]) -> d
                 cpu[name].append((time.process_time() - start_cpu) * 1e3)
                 wall[name].append((time.perf_counter() - start_wall) * 1e3)
     return {
-        name: {"cpu": statistics.median(cpu[name]), "best": min(cpu[name]), "wall": statistics.median(wall[name])}
+        name: {
+            "cpu": statistics.median(cpu[name]),
+            "best": min(cpu[name]),
+            "wall": statistics.median(wall[name]),
+            "walls": wall[name],
+        }
         for name in runs
     }
 
@@ -179,6 +185,7 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
 
 #: SB3 DDPG steps per timed ``learn`` call of the plan table's unit, interleaved with the plans.
 UNIT_STEPS = 100
+GRADIENT_STEP = "RLAP gradient steps"
 REWARD_STEP = "reward-model step"
 IMITATION = "imitation term"
 #: The plan-table row of each end-to-end run's planner (population 50 x 20 generations, batch 1, [50]).
@@ -226,22 +233,29 @@ def plan_table(repeats: int) -> dict[str, float]:
     ddpg.learn(400)  # past learning_starts: every timed step trains
     runs["DDPG"] = functools.partial(ddpg.learn, UNIT_STEPS, reset_num_timesteps=False)
     reps["DDPG"] = repeats
-    # RLAP's two additions to every gradient step: the reward model's regression step on the critic's minibatch,
-    # and the imitation term on the actor (RLAP's gradient step with it, less one with lambda = 0).
+    # RLAP's gradient step against DDPG's, and its two additions to it: the reward model's regression step on the
+    # critic's minibatch, and the imitation term on the actor (RLAP's gradient step less one with lambda = 0).
+    runs["DDPG gradient steps"] = functools.partial(ddpg.train, UNIT_STEPS, ddpg.batch_size)
     rlap = _make("RLAP-MOP, torch", 0)
     rlap.learn(3000)  # by then it holds H = 64 planned pairs
     rlap.policy.set_training_mode(True)
     minibatch = rlap.replay_buffer.sample(rlap.batch_size)
     runs[REWARD_STEP] = lambda: [rlap._train_reward_model(minibatch) for _ in range(UNIT_STEPS)]
-    runs[IMITATION] = functools.partial(rlap.train, UNIT_STEPS, rlap.batch_size)
+    runs[GRADIENT_STEP] = functools.partial(rlap.train, UNIT_STEPS, rlap.batch_size)
     runs["no imitation"] = functools.partial(_train_without_imitation, rlap, UNIT_STEPS)
-    for name in (REWARD_STEP, IMITATION, "no imitation"):
+    for name in ("DDPG gradient steps", REWARD_STEP, GRADIENT_STEP, "no imitation"):
         reps[name] = repeats
     result = timings(runs, reps)
     ddpg_step_ms = result.pop("DDPG")["wall"] / UNIT_STEPS
+
+    def paired_ms(a: str, b: str) -> float:
+        # median over repeats of the difference between runs a and b, timed one after the other
+        return statistics.median(x - y for x, y in zip(result[a]["walls"], result[b]["walls"])) / UNIT_STEPS
+
     added_ms = {
-        REWARD_STEP: result.pop(REWARD_STEP)["wall"] / UNIT_STEPS,
-        IMITATION: (result.pop(IMITATION)["wall"] - result.pop("no imitation")["wall"]) / UNIT_STEPS,
+        GRADIENT_STEP: paired_ms(GRADIENT_STEP, "DDPG gradient steps"),
+        REWARD_STEP: result[REWARD_STEP]["wall"] / UNIT_STEPS,
+        IMITATION: paired_ms(GRADIENT_STEP, "no imitation"),
     }
     print(f"\nPlan time: population {POPULATION} x {GENERATIONS} generations, cart-pole reward model and critic")
     print("(5 -> net_arch -> 2 / 1, log rewards) at dangerous states; one CPU thread; medians of interleaved repeats")
@@ -258,11 +272,15 @@ def plan_table(repeats: int) -> dict[str, float]:
         units[name] = t["wall"] / ddpg_step_ms
         label = name.replace(", batch 16", "")
         print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{units[name]:>12.2f}{targets.get(name, ''):>8}")
-    pairs = len(rlap.planned_pairs)
-    print(f"\nRLAP's additions to a gradient step (batch {rlap.batch_size}, [50], {pairs} planned pairs):")
     for name, ms in added_ms.items():
         units[name] = ms / ddpg_step_ms
-        print(f"  {name}: {ms:.3f} ms = {units[name]:.2f} DDPG steps")
+    pairs = len(rlap.planned_pairs)
+    print(f"\nRLAP's gradient step over SB3 DDPG's (batch {rlap.batch_size}, [50], {pairs} planned pairs; medians of")
+    print(f"paired differences): {added_ms[GRADIENT_STEP]:+.3f} ms = {units[GRADIENT_STEP]:+.2f} DDPG steps, of which")
+    rest = added_ms[GRADIENT_STEP] - added_ms[REWARD_STEP] - added_ms[IMITATION]
+    for name, ms in ((REWARD_STEP, added_ms[REWARD_STEP]), (IMITATION, added_ms[IMITATION]), ("the rest", rest)):
+        print(f"  {name}: {ms:+.3f} ms = {ms / ddpg_step_ms:+.2f} DDPG steps")
+    print("  (the rest: the reward fit's bookkeeping and logging, less what RLAP's fused Polyak update saves)")
 
     if th.cuda.is_available():
         cuda_model, cuda_states = cartpole_problem(device="cuda")
@@ -423,21 +441,20 @@ def profile(steps: int, top: int, seed: int = 0) -> None:
 
 
 def floor_table(e2e: dict[str, tuple[float, float]], units: dict[str, float], steps: int) -> None:
-    """Each run's floor, in SB3 DDPG steps per step: DDPG's own step, plus the reward model's regression step and
-    the imitation term on the steps that train, plus the planned fraction times the cost of a plan, against its
-    measured time over DDPG's."""
+    """Each run's floor, in SB3 DDPG steps per step: DDPG's own step, plus RLAP's gradient step over DDPG's on the
+    steps that train, plus the planned fraction times the cost of a plan, against its measured time over DDPG's."""
     trains = (steps - LEARNING_STARTS) / steps
-    print(f"\nFloor per step, in DDPG steps: 1 (DDPG's step) + {trains:.2f} (the share of steps that train) x")
-    print("(reward-model step + imitation term) + planned share x plan: RLAP's mathematics as they are, nothing")
-    print("else (danger test, logging) counted")
-    header = f"{'run':<20}{'planned':>9}{'plan':>8}{'reward':>8}{'imitate':>9}{'floor':>8}{'measured':>10}{'target':>8}"
+    print(f"\nFloor per step, in DDPG steps: 1 (DDPG's step) + {trains:.2f} (the share of steps that train) x RLAP's")
+    print("gradient step over DDPG's + planned share x plan: RLAP's mathematics as they are; not counted: the danger")
+    print("test, and what RLAP's predict() saves on SB3's mode switch at every step (so 'measured' may be lower)")
+    header = f"{'run':<20}{'planned':>9}{'plan':>8}{'gradient':>10}{'floor':>8}{'measured':>10}{'target':>8}"
     print(header)
     print("-" * len(header))
-    reward, imitation = units[REWARD_STEP], units[IMITATION]
+    gradient = units[GRADIENT_STEP]
     for name, row in PLAN_ROWS.items():
         ratio, planned = e2e[name]
-        floor = 1.0 + trains * (reward + imitation) + planned * units[row]
-        line = f"{name:<20}{planned:>9.1%}{units[row]:>8.2f}{reward:>8.2f}{imitation:>9.2f}{floor:>8.2f}"
+        floor = 1.0 + trains * gradient + planned * units[row]
+        line = f"{name:<20}{planned:>9.1%}{units[row]:>8.2f}{gradient:>+10.2f}{floor:>8.2f}"
         print(line + f"{ratio:>10.2f}{E2E_TARGETS[name]:>8}")
 
 
