@@ -116,3 +116,11 @@ def test_reward_optimizer_steps_foreach_by_default_with_the_same_parameters_as_t
     assert loop.optimizer.defaults["foreach"] is False  # the user's choice is kept
     for fast, slow in zip(default.parameters(), loop.parameters()):
         assert th.equal(fast, slow)
+
+
+def test_a_fused_reward_optimizer_is_not_also_given_foreach():
+    policy_kwargs = dict(net_arch=[16], reward_optimizer_kwargs={"fused": True})
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(policy_kwargs=policy_kwargs))
+    assert model.policy.reward_model.optimizer.defaults["fused"] is True
+    assert not model.policy.reward_model.optimizer.defaults["foreach"]
+    model.learn(150)  # the fused step runs (torch refuses fused together with foreach)
