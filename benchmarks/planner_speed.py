@@ -28,8 +28,11 @@ same process do not (much), so the plans are in units of a DDPG step timed in th
 Usage::
 
     python benchmarks/planner_speed.py [--steps 4000] [--seed 0] [--skip-e2e] [--repeats 15] [--profile]
+    python benchmarks/planner_speed.py --fused-adam [--seed 0]
 
-``--profile`` instead prints the top cProfile entries (by internal time) of an RLAP-MOP (torch) run.
+``--profile`` instead prints the top cProfile entries (by internal time) of an RLAP-MOP (torch) run;
+``--fused-adam`` only runs DDPG and RLAP-MOP (torch) end to end, each also with torch's fused Adam for every
+optimizer (``fused=True``: a cheaper step on the CPU, not bitwise SB3's default Adam).
 """
 
 from __future__ import annotations
@@ -355,6 +358,11 @@ def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
         policy_kwargs=dict(net_arch=[50]), learning_starts=LEARNING_STARTS, action_noise=noise, seed=seed, device=device
     )
     env = make_vec_env(CARTPOLE, n_envs=n_envs, seed=seed)
+    if name.endswith(FUSED):
+        name = name.removesuffix(FUSED)
+        settings["policy_kwargs"]["optimizer_kwargs"] = dict(fused=True)
+        if name != "DDPG":
+            settings["policy_kwargs"]["reward_optimizer_kwargs"] = dict(fused=True)
     if name == "DDPG":
         return DDPG("MlpPolicy", env, **settings)
     algorithm, backend = name.split(", ")
@@ -363,6 +371,9 @@ def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
 
 
 E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
+#: A run's name with this suffix uses torch's fused Adam for every optimizer (not bitwise SB3's default Adam).
+FUSED = " + fused Adam"
+FUSED_RUNS = ("DDPG", "DDPG" + FUSED, "RLAP-MOP, torch", "RLAP-MOP, torch" + FUSED)
 #: Issue 14's targets: training time over SB3 DDPG's.
 E2E_TARGETS = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
 
@@ -387,7 +398,8 @@ def end_to_end(
     print(
         f"but net_arch=[50], learning_starts=200, NormalActionNoise(0, 0.1); runs interleaved in chunks of {E2E_CHUNK}"
     )
-    header = f"{'run':<20}{'wall s':>8}{'x DDPG':>8}{'target':>8}{'planned':>9}{'planner s':>11}"
+    width = max(20, *(len(name) + 1 for name in runs))
+    header = f"{'run':<{width}}{'wall s':>8}{'x DDPG':>8}{'target':>8}{'planned':>9}{'planner s':>11}"
     header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
     print(header)
     print("-" * len(header))
@@ -412,8 +424,8 @@ def end_to_end(
     for name, model in models.items():
         wall, planner_time = walls[name], planner_times[name]
         planned = getattr(model, "total_planned_steps", 0)
-        row = f"{name:<20}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{E2E_TARGETS.get(name, ''):>8}{planned / steps:>9.1%}"
-        row += f"{planner_time[0]:>11.2f}"
+        row = f"{name:<{width}}{wall:>8.1f}{wall / ddpg_wall:>8.2f}{E2E_TARGETS.get(name, ''):>8}"
+        row += f"{planned / steps:>9.1%}{planner_time[0]:>11.2f}"
         if planner_time[1]:
             per_plan = 1e3 * planner_time[0] / planner_time[1]
             row += f"{per_plan:>9.2f}{per_plan / step_ms:>17.2f}"
@@ -466,10 +478,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15, help="timed repeats per configuration at batch 1")
     parser.add_argument("--profile", action="store_true", help="only a cProfile of an RLAP-MOP (torch) run")
     parser.add_argument("--top", type=int, default=25, help="cProfile entries printed with --profile")
+    parser.add_argument(
+        "--fused-adam", action="store_true", help="only DDPG and RLAP-MOP (torch) end to end, each also with fused Adam"
+    )
     args = parser.parse_args()
     th.set_num_threads(1)
     if args.profile:
         profile(args.steps, args.top)
+        return
+    if args.fused_adam:
+        end_to_end(args.steps, args.seed, runs=FUSED_RUNS)
         return
     e2e = None if args.skip_e2e else end_to_end(args.steps, args.seed)
     units = plan_table(args.repeats)
