@@ -58,8 +58,9 @@ class RewardModelPolicy(BasePolicy):
         kwargs = dict(self.reward_optimizer_kwargs)
         if "foreach" in inspect.signature(self.reward_optimizer_class).parameters and not kwargs.get("fused"):
             # One multi-tensor step, not a Python loop over the parameters: on the CPU the same kernels in
-            # the same order (bitwise the same parameters, tested), less Python per step (0.10 vs 0.15 ms).
-            # Not with fused=True, which excludes it (and is faster, though not bitwise the same).
+            # the same order (bitwise the same parameters, tested), a little less Python per step (measured
+            # 0.10 vs 0.15 ms, and 97 vs 104 us in a later hour). Not with fused=True, which excludes it (and is
+            # faster still, though not bitwise the same).
             kwargs.setdefault("foreach", True)
         self.reward_model.optimizer = self.reward_optimizer_class(
             self.reward_model.parameters(),
