@@ -149,6 +149,14 @@ def planned_summary(spy: PlannedSteps, failure_steps: list[int], obs_dim: int) -
     }
 
 
+def print_planned_steps_and_save(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
+    """A diagnosis's last part: the planned-steps table, then the rows as JSON to ``args.out`` (if given)."""
+    print_planned_steps(rows)
+    if args.out:
+        with open(args.out, "w") as file:
+            json.dump({"settings": vars(args), "rows": rows}, file, indent=1)
+
+
 def print_planned_steps(rows: list[dict[str, Any]]) -> None:
     """The table of :func:`planned_summary` for the rows that planned ("only a velocity": cart-pole only)."""
     planned = [row for row in rows if "planned_states" in row]
@@ -224,10 +232,7 @@ def main() -> None:
             f"{row['mean_episode_length']:.1f} | {row['danger_entries']} | {row['rescued']} | "
             f"{row['full_force_could_rescue']} |"
         )
-    print_planned_steps(rows)
-    if args.out:
-        with open(args.out, "w") as file:
-            json.dump({"settings": vars(args), "rows": rows}, file, indent=1)
+    print_planned_steps_and_save(rows, args)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ For RLAP-MOP the planned steps are summarised as in ``cartpole_diagnosis.py`` (t
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections import Counter
@@ -25,7 +24,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cartpole_diagnosis import PlannedSteps, planned_summary, print_planned_steps
+from cartpole_diagnosis import PlannedSteps, planned_summary, print_planned_steps_and_save
 
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.experiments.benchmark.runner import make_env_factory
@@ -113,10 +112,7 @@ def main() -> None:
             f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['failures']} | {on} | "
             f"{row['failures_never_in_danger']} ({row['dn_failures_never_in_danger']}) | {row['planned_steps']} |"
         )
-    print_planned_steps(rows)
-    if args.out:
-        with open(args.out, "w") as file:
-            json.dump({"settings": vars(args), "rows": rows}, file, indent=1)
+    print_planned_steps_and_save(rows, args)
 
 
 if __name__ == "__main__":
