@@ -6,6 +6,7 @@ from sb3_rlap.envs import register_envs
 
 register_envs()
 
+from sb3_rlap.common.planner_audit import PlannerAuditCallback
 from sb3_rlap.ddpg_baseline import DDPGBaseline
 from sb3_rlap.rlap_mop import RLAP_MOP
 from sb3_rlap.rlap_mop_sac import RLAP_MOP_SAC
@@ -15,4 +16,12 @@ from sb3_rlap.rlap_sop import RLAP_SOP
 with open(os.path.join(os.path.dirname(__file__), "version.txt")) as file_handler:
     __version__ = file_handler.read().strip()
 
-__all__ = ["RLAP_MOP", "RLAP_MOP_SAC", "RLAP_MOP_TD3", "RLAP_SOP", "DDPGBaseline", "__version__"]
+__all__ = [
+    "RLAP_MOP",
+    "RLAP_MOP_SAC",
+    "RLAP_MOP_TD3",
+    "RLAP_SOP",
+    "DDPGBaseline",
+    "PlannerAuditCallback",
+    "__version__",
+]

@@ -29,7 +29,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
 from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer, VectorRewardReplayBufferSamples
-from sb3_rlap.common.danger_region import DangerRegion
+from sb3_rlap.common.danger_region import DangerRegion, FeatureFunction
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import (
     RewardTargets,
@@ -51,6 +51,14 @@ FIT_EVERY = 4
 FIT_WINDOW = 500
 #: Reward statistics are merged from the replay buffer every STATS_EVERY new transitions.
 STATS_EVERY = 32
+
+
+#: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
+#: imitated. The other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``,
+#: ``imitation_filter``) default to the preset's values and override them one by one.
+PLANNING_PRESETS: dict[str, dict[str, Any]] = {
+    "paper": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="always", imitation_filter="none"),
+}
 
 
 class NonFiniteLossError(RuntimeError, ValueError):
@@ -145,6 +153,23 @@ class RLAP(SeparateActorLearningRate):
         ``reward_learning_rate``, else the paper's Adam default 1e-3)
     :param warm_start: seed part of the planner's initial population with the policy's action
         (off by default, as in the paper)
+    :param danger_features: bounded features of the raw observation that also define the dangerous region, a
+        vectorised function ``obs (n, obs_dim) -> (n, k)`` (``None`` reads the env's ``danger_features``
+        attribute): a state is in danger when a feature is beyond ``danger_fraction`` of its bound
+    :param feature_bounds: ``(2, k)`` low/high of the features (``None``: the env's ``feature_bounds``)
+    :param planning: the preset of the four guard arguments below: ``"paper"`` (Pan et al.: every plan
+        executed and imitated); each argument given explicitly overrides its preset value
+    :param execute_plans: execute the planned action in the dangerous region (the paper); ``False``
+        plans and stores the pairs for the MSD term but executes the base's own exploratory action
+    :param trust_region: ``delta``: clip each planned action to ``pi(s) +- delta`` in the scaled action box
+        ``[-1, 1]^d`` (``pi(s)`` the deterministic policy's action); ``inf`` (the paper): no clip
+    :param plan_acceptance: ``"always"`` (the paper) executes and imitates every plan; ``"q"`` only those the
+        critic prefers to the policy's own action, ``Q(s, plan) > Q(s, pi(s)) + acceptance_margin`` (the
+        minimum over the critics: conservative on TD3 and SAC); elsewhere the base's own action is executed
+    :param acceptance_margin: the margin of ``plan_acceptance="q"``
+    :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
+        Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
+        the current critic rates no higher than the actor's own action at that state
     """
 
     policy: Any  # the base's policy with RewardModelPolicy mixed in
@@ -157,6 +182,8 @@ class RLAP(SeparateActorLearningRate):
         *,
         state_bounds: np.ndarray | list | None = None,
         danger_fraction: float = 0.8,
+        danger_features: FeatureFunction | None = None,
+        feature_bounds: np.ndarray | list | None = None,
         reward_key: str = "vector_reward",
         reward_dim: int | None = None,
         objective_weights: np.ndarray | list | None = None,
@@ -169,6 +196,12 @@ class RLAP(SeparateActorLearningRate):
         reward_transform: str | list[str] = "auto",
         reward_learning_rate: float | None = None,
         warm_start: bool = False,
+        planning: str = "paper",
+        execute_plans: bool | None = None,
+        trust_region: float | None = None,
+        plan_acceptance: str | None = None,
+        acceptance_margin: float = 0.0,
+        imitation_filter: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -193,6 +226,21 @@ class RLAP(SeparateActorLearningRate):
                 f"RLAP does not support n-step returns yet (n_steps={n_steps}): its replay buffer keeps one-step "
                 "reward vectors for the reward model. Use n_steps=1."
             )
+        if planning not in PLANNING_PRESETS:
+            raise ValueError(f"planning must be one of {sorted(PLANNING_PRESETS)}, got {planning!r}")
+        preset = PLANNING_PRESETS[planning]
+        execute_plans = preset["execute_plans"] if execute_plans is None else execute_plans
+        trust_region = preset["trust_region"] if trust_region is None else trust_region
+        plan_acceptance = preset["plan_acceptance"] if plan_acceptance is None else plan_acceptance
+        imitation_filter = preset["imitation_filter"] if imitation_filter is None else imitation_filter
+        if not float(trust_region) > 0:
+            raise ValueError(
+                f"trust_region must be > 0 (in the scaled action box [-1, 1]; inf: none), got {trust_region}"
+            )
+        if plan_acceptance not in ("always", "q"):
+            raise ValueError(f"plan_acceptance must be 'always' or 'q', got {plan_acceptance!r}")
+        if imitation_filter not in ("none", "q"):
+            raise ValueError(f"imitation_filter must be 'none' or 'q', got {imitation_filter!r}")
         if msd_coef < 0 or msd_coef_growth <= -1:
             raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
         # Copies: the caller's dicts stay as they were (and can be reused for another model).
@@ -217,6 +265,8 @@ class RLAP(SeparateActorLearningRate):
         )
         self.state_bounds = state_bounds
         self.danger_fraction = danger_fraction
+        self.danger_features = danger_features
+        self.feature_bounds = feature_bounds
         self.reward_key = reward_key
         self.reward_dim = reward_dim
         self.objective_weights = objective_weights
@@ -228,6 +278,14 @@ class RLAP(SeparateActorLearningRate):
         self.planner_backend = planner_backend
         self.reward_transform = validate_reward_transform(reward_transform)
         self.warm_start = warm_start
+        self.planning = planning
+        self.execute_plans = bool(execute_plans)
+        self.trust_region = float(trust_region)
+        self.plan_acceptance = plan_acceptance
+        self.acceptance_margin = acceptance_margin
+        self.imitation_filter = imitation_filter
+        # Called with every batch of planned states before they are executed (the planner audit's hook).
+        self.plan_listener: Any = None
         # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
         # resolved from the first rewards and how far the reward statistics have read the buffer.
         self.reward_targets: list[str] | None = None
@@ -248,7 +306,8 @@ class RLAP(SeparateActorLearningRate):
 
     # ----------------------------------------------------------------------------------------- setup
     def _resolve_from_env(self, name: str) -> Any:
-        if self.env is None:
+        # has_attr first: a SubprocVecEnv worker asked for an attribute it lacks dies of it.
+        if self.env is None or not self.env.has_attr(name):
             return None
         try:
             return self.env.get_attr(name)[0]
@@ -295,14 +354,21 @@ class RLAP(SeparateActorLearningRate):
         self.objective_weights = weights
         if self.state_bounds is None:
             self.state_bounds = self._resolve_from_env("state_bounds")
-        if self.state_bounds is None:
+        if self.danger_features is None and self.feature_bounds is None:
+            self.danger_features = self._resolve_from_env("danger_features")
+            self.feature_bounds = self._resolve_from_env("feature_bounds")
+        if self.state_bounds is None and self.danger_features is None:
             raise ValueError(
                 "no bounds for the dangerous region: pass state_bounds=[[low...], [high...]] (shape (2, obs_dim), "
-                "+-inf for unbounded dimensions) or give the env a state_bounds attribute"
+                "+-inf for unbounded dimensions) or give the env a state_bounds attribute (or bounded features: "
+                "danger_features= with feature_bounds=)"
             )
         # The owners check their arguments, before any network is built.
-        self.danger_region = DangerRegion(self.state_bounds, self.danger_fraction, obs_space.shape[0])
+        self.danger_region = DangerRegion(
+            self.state_bounds, self.danger_fraction, obs_space.shape[0], self.danger_features, self.feature_bounds
+        )
         self.state_bounds = self.danger_region.bounds
+        self.feature_bounds = self.danger_region.feature_bounds
         self.planner = self._make_planner()
         if self.planned_pairs is None:
             action_dim = int(np.prod(self.action_space.shape))  # type: ignore[arg-type]
@@ -328,6 +394,7 @@ class RLAP(SeparateActorLearningRate):
         self._fit_window: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=FIT_WINDOW)
         self._fit_calls = 0
         self._targets: RewardTargets | None = None
+        self._imitated_fraction: list[float] = []
 
     def _make_planner(self) -> Planner:
         """The variant's planner (SOP: GA on the weighted sum; MOP: NSGA-II and a selection rule)."""
@@ -349,7 +416,9 @@ class RLAP(SeparateActorLearningRate):
             "_fit_window",
             "_declared_low",
             "_targets",
+            "_imitated_fraction",
             "_soft_update",
+            "plan_listener",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -469,8 +538,11 @@ class RLAP(SeparateActorLearningRate):
             planned, rows, pareto_total = self._plan(
                 obs[danger], raw_obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
             )
-            buffer_action[danger] = planned
-            action = self.policy.unscale_action(buffer_action)
+            if self.plan_listener is not None or math.isfinite(self.trust_region) or self.plan_acceptance != "always":
+                planned, rows = self._guard_plans(obs[danger], planned, rows, danger)
+            if self.execute_plans:
+                buffer_action[danger[rows]] = planned[rows]
+                action = self.policy.unscale_action(buffer_action)
             self._planner_time += time.perf_counter() - start
             self._planner_calls += 1 if self.planner.batched else len(danger)
             self._pareto_total += pareto_total
@@ -478,6 +550,37 @@ class RLAP(SeparateActorLearningRate):
             self.total_planned_steps += len(rows)
             self.planned_pairs.add(raw_obs[danger][rows], planned[rows])
         return action, buffer_action
+
+    def _guard_plans(
+        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The trust region and the acceptance test applied to the plans of ``rows``; the audit told of them.
+
+        :param obs: the states in danger as the networks see them, ``(k, obs_dim)``
+        :param planned: their scaled actions (planned in ``rows``), ``(k, d)``
+        :param rows: the rows that were planned
+        :param env_indices: the envs the rows belong to
+        :return: the (clipped) actions and the rows whose plan stands
+        """
+        obs_tensor = th.as_tensor(obs, dtype=th.float32, device=self.device)
+        with th.no_grad():
+            own = self.policy._predict(obs_tensor, deterministic=True).cpu().numpy()
+            if math.isfinite(self.trust_region):
+                planned = planned.copy()
+                planned[rows] = np.clip(planned[rows], own[rows] - self.trust_region, own[rows] + self.trust_region)
+            q_plan = self._conservative_q(obs_tensor, th.as_tensor(planned, device=self.device)).cpu().numpy()
+            q_own = self._conservative_q(obs_tensor, th.as_tensor(own, device=self.device)).cpu().numpy()
+        accepted = np.ones(len(rows), dtype=bool)
+        if self.plan_acceptance == "q":
+            accepted = q_plan[rows] > q_own[rows] + self.acceptance_margin
+            self._rejected_steps += int((~accepted).sum())
+        if self.plan_listener is not None:
+            self.plan_listener(env_indices[rows], planned[rows], own[rows], q_plan[rows], q_own[rows], accepted)
+        return planned, rows[accepted]
+
+    def _conservative_q(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The minimum over the base's critics (DDPG's one, TD3's and SAC's two), shape ``(N,)``."""
+        return th.cat(self.critic(obs, actions), dim=1).min(dim=1).values  # type: ignore[attr-defined]
 
     def predict(
         self,
@@ -646,16 +749,30 @@ class RLAP(SeparateActorLearningRate):
         self.reward_model.optimizer.step()
         return value
 
-    def _msd_term(self, actor_actions: th.Tensor, planned_actions: th.Tensor) -> tuple[th.Tensor, float]:
-        """``lambda * MSD`` (paper eq. 12) and the MSD for the log."""
-        msd = ((actor_actions - planned_actions) ** 2).sum(dim=1).mean()
+    def _msd_term(
+        self, actor_actions: th.Tensor, planned_obs: th.Tensor, planned_actions: th.Tensor
+    ) -> tuple[th.Tensor, float]:
+        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with ``imitation_filter="q"`` the pairs
+        whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
+        squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
+        if self.imitation_filter == "q":
+            with th.no_grad():
+                better = self._conservative_q(planned_obs, planned_actions) > self._conservative_q(
+                    planned_obs, actor_actions.detach()
+                )
+            self._imitated_fraction.append(better.float().mean().item())
+            squared = squared * better
+        msd = squared.mean()
         return self.current_msd_coef * msd, msd.item()
 
     def _actor_step(
-        self, actor_loss: th.Tensor, imitation: tuple[th.Tensor, th.Tensor] | None, msd_losses: list[float]
+        self,
+        actor_loss: th.Tensor,
+        imitation: tuple[th.Tensor, th.Tensor, th.Tensor] | None,
+        msd_losses: list[float],
     ) -> float:
         """One actor step on the base's ``actor_loss`` plus, with ``imitation`` (the actor's actions at the planned
-        states, the planned actions), the MSD term; returns the loss, checked before the step."""
+        states, those states, the planned actions), the MSD term; returns the loss, checked before the step."""
         if imitation is not None:
             term, msd = self._msd_term(*imitation)
             actor_loss = actor_loss + term
@@ -671,6 +788,9 @@ class RLAP(SeparateActorLearningRate):
         if reward_losses and not np.isnan(reward_losses).all():
             self.logger.record("rlap/reward_model_loss", np.nanmean(reward_losses))
         self.logger.record("rlap/msd_loss", np.mean(msd_losses) if msd_losses else 0.0)
+        if self._imitated_fraction:
+            self.logger.record("rlap/imitated_fraction", np.mean(self._imitated_fraction))
+            self._imitated_fraction.clear()
 
     # -------------------------------------------------------------------------------------- logging
     def _reset_planner_stats(self) -> None:
@@ -679,6 +799,7 @@ class RLAP(SeparateActorLearningRate):
         self._planner_calls = 0
         self._planner_time = 0.0
         self._pareto_total = 0
+        self._rejected_steps = 0
         self._blind_counts = np.zeros(self.reward_dim or 1, dtype=np.int64)
 
     def planner_stats(self) -> dict[str, float]:
@@ -691,6 +812,9 @@ class RLAP(SeparateActorLearningRate):
             "rlap/planner_fallbacks": self.planner_fallbacks,
             "rlap/nonfinite_reward_rows": self.nonfinite_reward_rows,
         }
+        if self.plan_acceptance != "always":
+            offered = self._planned_steps + self._rejected_steps
+            stats["rlap/plan_rejected_fraction"] = self._rejected_steps / max(offered, 1)
         if isinstance(self.planner, MultiObjectivePlanner):
             stats["rlap/pareto_size"] = self._pareto_total / max(self._planned_steps, 1)
         if self._planned_steps:

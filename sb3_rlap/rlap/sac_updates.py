@@ -84,7 +84,7 @@ class SACUpdates(RLAP, SAC):
 
             min_q_pi, _ = th.min(th.cat(self.critic(data.observations, actions_pi), dim=1), dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_q_pi).mean()
-            imitation = None if planned is None else (self.actor(planned[0], deterministic=True), planned[1])
+            imitation = None if planned is None else (self.actor(planned[0], deterministic=True), *planned)
             actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
             if gradient_step % self.target_update_interval == 0:

@@ -67,7 +67,7 @@ class TD3Updates(RLAP, TD3):
                 else:
                     both = self.actor(th.cat([data.observations, planned[0]]))
                     batch_actions, at_planned = both.split([len(data.observations), len(planned[0])])
-                    imitation = (at_planned, planned[1])
+                    imitation = (at_planned, planned[0], planned[1])
                 actor_loss = -self.critic.q1_forward(data.observations, batch_actions).mean()
                 actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 

@@ -13,6 +13,8 @@ from sb3_rlap.experiments.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET
 from sb3_rlap.experiments.benchmark.report import render_table, write_report
 from sb3_rlap.experiments.benchmark.runner import RunSpec, load_finished, run_all
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, PAPER_ALGOS, parse_set, resolve_hyperparams
+from sb3_rlap.experiments.hyperparams import benchmark_algorithms
+from sb3_rlap.rlap import RLAP
 
 DESCRIPTION = """\
 Train each algorithm with each seed, evaluate the deterministic policy every --eval-freq steps on
@@ -73,6 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-episodes", type=int, default=20, metavar="N", help="fixed start states per evaluation (default 20)"
     )
     parser.add_argument("--eval-plan", action="store_true", help="also evaluate RLAP with planning at inference")
+    parser.add_argument(
+        "--audit-freq",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run RLAP with the counterfactual planner audit (PlannerAuditCallback), a window every N steps; "
+        "its figures over the run go to each run's record (default 0: no audit)",
+    )
     parser.add_argument(
         "--jobs",
         type=int,
@@ -157,7 +167,16 @@ def main(argv: list[str] | None = None) -> int:
     out_dir = os.path.abspath(args.out)
     specs = [
         RunSpec(
-            algo, seed, args.env, hyperparams[algo], timesteps, eval_freq, args.eval_episodes, args.eval_plan, out_dir
+            algo,
+            seed,
+            args.env,
+            hyperparams[algo],
+            timesteps,
+            eval_freq,
+            args.eval_episodes,
+            args.eval_plan,
+            out_dir,
+            args.audit_freq if issubclass(benchmark_algorithms()[algo], RLAP) else 0,  # the audit audits plans
         )
         for algo in algos
         for seed in seeds
@@ -184,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         "eval_episodes": args.eval_episodes,
         "eval_seed_offset": EVAL_SEED_OFFSET,
         "eval_plan": args.eval_plan,
+        "audit_freq": args.audit_freq,
         "er_gamma": ER_GAMMA,
         "max_er": max_er,
         "jobs": args.jobs,

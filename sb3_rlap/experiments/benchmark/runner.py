@@ -57,6 +57,7 @@ class RunSpec:
     :param eval_episodes: episodes (fixed start states) per evaluation
     :param eval_plan: also evaluate with planning at inference
     :param out_dir: the benchmark's output folder
+    :param audit_freq: steps per window of the planner audit on RLAP runs (0: no audit)
     """
 
     algo: str
@@ -68,6 +69,7 @@ class RunSpec:
     eval_episodes: int
     eval_plan: bool
     out_dir: str
+    audit_freq: int = 0
 
     @property
     def name(self) -> str:
@@ -93,6 +95,8 @@ class RunSpec:
             "eval_episodes": self.eval_episodes,
             "eval_plan": self.eval_plan,
         }
+        if self.audit_freq:  # absent when off, so records written before the audit existed still match
+            config["audit_freq"] = self.audit_freq
         return json.loads(json.dumps(config, default=str))
 
 
@@ -121,7 +125,10 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
 
     :return: the run record (``config``, ``curve``, ``final``, timings, ``train_stats``)
     """
+    from stable_baselines3.common.callbacks import CallbackList
+
     import sb3_rlap
+    from sb3_rlap.common.planner_audit import PlannerAuditCallback, summarize
     from sb3_rlap.experiments.benchmark.evaluation import BenchmarkEvalCallback
     from sb3_rlap.experiments.hyperparams import benchmark_algorithms, model_kwargs
     from sb3_rlap.rlap import RLAP
@@ -147,7 +154,8 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     callback = BenchmarkEvalCallback(
         make_env, spec.eval_freq, spec.eval_episodes, spec.timesteps, eval_plan=spec.eval_plan
     )
-    model.learn(spec.timesteps, callback=callback)
+    audit = PlannerAuditCallback(spec.audit_freq) if spec.audit_freq and isinstance(model, RLAP) else None
+    model.learn(spec.timesteps, callback=callback if audit is None else CallbackList([callback, audit]))
     env.close()
     wall = time.perf_counter() - start
     train_stats: dict[str, Any] = {
@@ -167,6 +175,8 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
             # The reward model's fit on held-back transitions at the end of training (rlap/fit_*).
             **{key.removeprefix("rlap/"): value for key, value in model.fit_quality().items()},
         )
+    if audit is not None:
+        train_stats.update({key.replace("/", "_"): value for key, value in summarize(audit.history).items()})
     return {
         "config": spec.config(),
         "version": sb3_rlap.__version__,

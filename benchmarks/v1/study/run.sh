@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The mechanism study of issue 19 on the tuning seeds 100-109 (never the report seeds 0-29):
+# RLAP-MOP at the paper's settings on MOCartPole-v1, one change at a time, the planner audit on.
+#   bash benchmarks/v1/study/run.sh [phase]      (resumable: finished runs are kept)
+set -euo pipefail
+SEEDS="100 101 102 103 104 105 106 107 108 109"
+v1=sb3_rlap/MOCartPole-v1
+bench() {
+  out=$1; shift
+  python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-freq 600 --audit-freq 1000 --env $v1 \
+    --seeds $SEEDS --out "${STUDY_OUT:-benchmarks/v1/study}/$out" "$@"
+}
+mop() { out=$1; shift; bench "$out" --algos rlap_mop --set planner_backend=torch "$@"; }
+phase=${1:-a}
+if [ "$phase" = a ]; then
+  bench ddpg --algos ddpg
+  mop paper
+  mop imitation_q --set imitation_filter=q
+  mop accept_q --set plan_acceptance=q
+  mop accept_q_imitation_q --set plan_acceptance=q --set imitation_filter=q
+  mop execute_off --set execute_plans=false
+  mop imitation_off --set msd_coef=0
+  mop trust_0.1 --set trust_region=0.1
+  mop trust_0.3 --set trust_region=0.3
+  mop trust_0.1_imitation_q --set trust_region=0.1 --set imitation_filter=q
+fi
+if [ "$phase" = c ]; then
+  mop warm_start --set warm_start=true
+  mop target_none --set reward_transform=none
+  mop target_sigmoid --set reward_transform=sigmoid
+  mop selection_knee --set selection=knee
+fi
