@@ -7,6 +7,7 @@ from sb3_rlap.envs import register_envs
 register_envs()
 
 from sb3_rlap.common.planner_audit import PlannerAuditCallback
+from sb3_rlap.common.training_failures import TrainingFailuresCallback
 from sb3_rlap.ddpg_baseline import DDPGBaseline
 from sb3_rlap.rlap_mop import RLAP_MOP
 from sb3_rlap.rlap_mop_sac import RLAP_MOP_SAC
@@ -23,5 +24,6 @@ __all__ = [
     "RLAP_SOP",
     "DDPGBaseline",
     "PlannerAuditCallback",
+    "TrainingFailuresCallback",
     "__version__",
 ]
