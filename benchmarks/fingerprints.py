@@ -1,7 +1,9 @@
 """Seeded training fingerprints: a hash of every network's parameters after a short seeded run.
 
 Refactors that must leave training bitwise unchanged print the same lines before and after:
-    python benchmarks/fingerprints.py > before.txt   # ... change ...   python benchmarks/fingerprints.py | diff before.txt -
+    python benchmarks/fingerprints.py > before.txt
+    # ... change ...
+    python benchmarks/fingerprints.py | diff before.txt -
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import hashlib
 import torch as th
 
 import sb3_rlap
-from sb3_rlap import DDPGBaseline, RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3, RLAP_SOP
+from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3, RLAP_SOP, DDPGBaseline
 
 ENV = "sb3_rlap/MOCartPole-v1"
 SMALL = dict(policy_kwargs=dict(net_arch=[50]), learning_starts=200, batch_size=64, buffer_size=6000)

@@ -1,0 +1,82 @@
+"""The counterfactual planner audit (issue 19): branches replayed from copies, training left unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import SubprocVecEnv
+
+from sb3_rlap import RLAP_MOP, PlannerAuditCallback
+from sb3_rlap.common.planner_audit import summarize
+
+ENV = "sb3_rlap/MOCartPole-v1"
+SMALL = dict(planner_backend="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
+
+
+def audited_model(horizon: int) -> tuple[RLAP_MOP, PlannerAuditCallback]:
+    model = RLAP_MOP("MlpPolicy", ENV, seed=0, **SMALL)
+    callback = PlannerAuditCallback(audit_freq=100, n_states=4, horizon=horizon)
+    callback.init_callback(model)
+    model.env.reset()  # type: ignore[union-attr]
+    return model, callback
+
+
+def audit_from(model: RLAP_MOP, callback: PlannerAuditCallback, state: list[float], plan: float, own: float) -> None:
+    cart = model.env.envs[0].unwrapped  # type: ignore[union-attr]
+    cart.state = np.array(state, dtype=float)
+    callback.audit(np.array([0]), np.array([[plan]]), np.array([[own]]), np.zeros(1), np.zeros(1), np.ones(1, bool))
+
+
+def test_full_force_saves_the_falling_pole_and_the_opposite_force_does_not() -> None:
+    # theta just inside its 0.3 rad bound, falling at 0.2 rad/s: with F = +80 N theta's acceleration is strongly
+    # negative (the cart runs under the pole) and one 10 ms step stays inside; with F = -80 N it crosses.
+    model, callback = audited_model(horizon=1)
+    audit_from(model, callback, [0.299, 0.2, 0.0, 0.0], plan=1.0, own=-1.0)
+    (state,) = callback.history
+    assert not state.plan_failed and state.policy_failed
+    assert state.plan_return > state.policy_return
+    figures = summarize(callback.history)
+    assert figures["audit/plan_failure_rate"] == 0.0 and figures["audit/policy_failure_rate"] == 1.0
+    assert figures["audit/plan_better_fraction"] == 1.0
+
+
+def test_no_force_saves_a_pole_falling_past_the_bound() -> None:
+    # At 3 rad/s, theta moves 0.03 rad in one step: no force (at most 80 N) can keep it below 0.3 rad.
+    model, callback = audited_model(horizon=1)
+    audit_from(model, callback, [0.299, 3.0, 0.0, 0.0], plan=1.0, own=-1.0)
+    (state,) = callback.history
+    assert state.plan_failed and state.policy_failed
+
+
+def test_the_audit_leaves_the_training_env_and_the_window_bounded() -> None:
+    model, callback = audited_model(horizon=10)
+    cart = model.env.envs[0].unwrapped  # type: ignore[union-attr]
+    for _ in range(6):
+        audit_from(model, callback, [0.1, 0.0, 0.0, 0.0], plan=0.5, own=0.0)
+    assert np.array_equal(cart.state, [0.1, 0.0, 0.0, 0.0]) and cart.steps == 0
+    assert len(callback.window) == 4  # n_states per window
+    assert all(not s.plan_failed for s in callback.history)  # 10 steps from near upright do not fail
+
+
+def test_seeded_training_is_the_same_with_the_audit_on() -> None:
+    runs = []
+    for audit in (False, True):
+        model = RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL)
+        callback = PlannerAuditCallback(audit_freq=200, n_states=8) if audit else None
+        model.learn(600, callback=callback)
+        runs.append((model.total_planned_steps, [p.detach().clone() for p in model.policy.parameters()]))
+        if callback is not None:
+            assert 0 < len(callback.history) <= 8 * 3
+            assert model.plan_listener is None  # unhooked after training
+    assert runs[0][0] == runs[1][0] > 0
+    assert all(np.array_equal(a.numpy(), b.numpy()) for a, b in zip(runs[0][1], runs[1][1], strict=True))
+
+
+def test_the_audit_needs_envs_in_this_process() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    env = make_vec_env(f"sb3_rlap:{ENV}", n_envs=2, vec_env_cls=SubprocVecEnv)  # "module:id" registers it there
+    model = RLAP_MOP("MlpPolicy", env, seed=0, **SMALL)
+    with pytest.raises(TypeError, match="DummyVecEnv"):
+        model.learn(10, callback=PlannerAuditCallback())
+    env.close()

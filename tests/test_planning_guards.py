@@ -1,0 +1,120 @@
+"""The planning guards of issue 19: execution off, trust region, acceptance by the critic, Q-filtered imitation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_rlap import RLAP_MOP, RLAP_MOP_TD3
+from sb3_rlap.rlap.rlap import PLANNING_PRESETS
+from tests.conftest import CARTPOLE, tiny_kwargs
+
+
+class Recorder:
+    """A plan listener: what each planned state was offered, and the buffer row its action lands in."""
+
+    def __init__(self, model: RLAP_MOP) -> None:
+        self.model, self.rows, self.planned, self.own, self.q, self.accepted = model, [], [], [], [], []
+
+    def __call__(self, envs, planned, own, q_plan, q_own, accepted) -> None:
+        assert len(envs) == 1  # one env: its next buffer row holds this step's action
+        self.rows.append(self.model.replay_buffer.pos)
+        self.planned.append(planned[0].copy())
+        self.own.append(own[0].copy())
+        self.q.append((float(q_plan[0]), float(q_own[0])))
+        self.accepted.append(bool(accepted[0]))
+
+
+def trained(steps: int = 300, **kwargs) -> tuple[RLAP_MOP, Recorder]:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(**kwargs))
+    recorder = Recorder(model)
+    model.plan_listener = recorder
+    model.learn(steps)
+    assert recorder.rows, "the run planned nowhere"
+    return model, recorder
+
+
+def stored(model: RLAP_MOP, recorder: Recorder) -> np.ndarray:
+    return model.replay_buffer.actions[recorder.rows, 0]
+
+
+def test_the_paper_executes_every_plan() -> None:
+    model, recorder = trained()
+    np.testing.assert_allclose(stored(model, recorder), np.array(recorder.planned), atol=1e-6)
+    assert model.total_planned_steps == len(recorder.rows)
+
+
+def test_execution_off_stores_the_plans_but_executes_the_base_action() -> None:
+    model, recorder = trained(execute_plans=False)
+    executed, planned = stored(model, recorder), np.array(recorder.planned)
+    assert not np.allclose(executed, planned, atol=1e-3)
+    # ... and the planned pairs (for the MSD term) are the plans.
+    _, pairs = model.planned_pairs.pairs()
+    assert np.isclose(pairs[:, 0], planned[-1, 0], atol=1e-6).any()
+
+
+def test_the_trust_region_keeps_plans_near_the_policy() -> None:
+    model, recorder = trained(trust_region=0.1)
+    gap = np.abs(np.array(recorder.planned) - np.array(recorder.own))
+    assert gap.max() <= 0.1 + 1e-6
+    np.testing.assert_allclose(stored(model, recorder), np.array(recorder.planned), atol=1e-6)
+
+
+def test_acceptance_executes_only_plans_the_critic_prefers() -> None:
+    model, recorder = trained(plan_acceptance="q")
+    accepted = np.array(recorder.accepted)
+    q = np.array(recorder.q)
+    np.testing.assert_array_equal(accepted, q[:, 0] > q[:, 1])
+    assert 0 < accepted.sum() < len(accepted)  # some of each in this run
+    np.testing.assert_allclose(stored(model, recorder)[accepted], np.array(recorder.planned)[accepted], atol=1e-6)
+    assert model.total_planned_steps == accepted.sum()
+    assert 0 < model.logger.name_to_value.get("rlap/plan_rejected_fraction", 0.5) < 1
+
+
+def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(imitation_filter="q"))
+    obs = th.zeros(2, 4)
+    planned, actor = th.tensor([[0.5], [-0.5]]), th.tensor([[0.0], [0.0]])
+    q = model._conservative_q(obs, planned) > model._conservative_q(obs, actor)
+    term, _ = model._msd_term(actor, obs, planned)
+    expected = model.current_msd_coef * ((actor - planned) ** 2).sum(dim=1).mul(q).mean()
+    assert th.isclose(term, expected)
+    model.imitation_filter = "none"
+    unfiltered, _ = model._msd_term(actor, obs, planned)
+    assert th.isclose(unfiltered, model.current_msd_coef * th.tensor(0.25))
+
+
+def test_the_conservative_q_is_the_minimum_over_the_critics() -> None:
+    model = RLAP_MOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    obs, actions = th.randn(5, 4), th.rand(5, 1) * 2 - 1
+    both = th.cat(model.critic(obs, actions), dim=1)
+    assert th.equal(model._conservative_q(obs, actions), both.min(dim=1).values)
+
+
+def test_presets_and_their_overrides() -> None:
+    assert PLANNING_PRESETS["paper"]["plan_acceptance"] == "always"
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="paper", trust_region=0.2))
+    assert model.execute_plans and model.trust_region == 0.2 and model.imitation_filter == "none"
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(planning="safest"), "planning must be one of"),
+        (dict(trust_region=0.0), "trust_region must be > 0"),
+        (dict(plan_acceptance="maybe"), "plan_acceptance must be"),
+        (dict(imitation_filter="ensemble"), "imitation_filter must be"),
+    ],
+)
+def test_bad_guard_arguments_fail_at_construction(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(**kwargs))
+
+
+def test_guards_survive_save_and_load(tmp_path) -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_region=0.3, plan_acceptance="q", imitation_filter="q"))
+    model.save(tmp_path / "model")
+    loaded = RLAP_MOP.load(tmp_path / "model")
+    assert (loaded.trust_region, loaded.plan_acceptance, loaded.imitation_filter) == (0.3, "q", "q")
+    assert loaded.plan_listener is None
