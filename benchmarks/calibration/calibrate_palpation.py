@@ -2,6 +2,11 @@
 
     python benchmarks/calibration/calibrate_palpation.py screen [--candidates NAME ...] [--seeds 0 1 2]
     python benchmarks/calibration/calibrate_palpation.py table
+    python benchmarks/calibration/calibrate_palpation.py --version v2 screen|table   (Palpation-v2, issue 20)
+
+With ``--version v2`` the env is ``MOPalpationV2Env`` (the paper's success: the band reached; candidates are
+overrides of *its* defaults, ``V2_CANDIDATES``), the results go to ``results_palpation_v2.jsonl``, and each run
+also records ``held``, the v0/v1 success (in the band on the last step).
 
 As ``calibrate_cartpole.py`` (same training and evaluation code, imported from it): ``sb3_rlap.DDPGBaseline`` with
 the ``sb3_rlap/Palpation-v0`` entry of ``sb3_rlap/hyperparams/ddpg.yml`` (both learning rates 2.5e-5, 10000 steps),
@@ -79,12 +84,31 @@ CANDIDATES: dict[str, dict[str, Any]] = {
 }
 
 
+# Palpation-v2: overrides of MOPalpationV2Env's defaults (v1's constants: bound_normal 10 mm, 0.05 rad/s).
+V2_CANDIDATES: dict[str, dict[str, Any]] = {
+    # v1's physics under the paper's success definition.
+    "v1_constants": {},
+    # v1's DDPG never touches (9 of its 10 seeds end at F = 0, failing on dn): SR stays 0 under any success
+    # definition. v1's search showed slower lateral TCP motion leads to contact (lat2_bn10_w0.05 ends at 3.8-5.5 N):
+    # it and a lateral speed between it and v1's 8 mm/s.
+    "lat2": {"max_lateral_speed": 0.002},
+    "lat4": {"max_lateral_speed": 0.004},
+}
+
+
 def make_env(constants: dict[str, float] | None) -> Any:
     import sb3_rlap  # noqa: F401
     from sb3_rlap.common.wrappers import UnitLinearReward
     from sb3_rlap.envs.palpation import MOPalpationEnv
 
     return UnitLinearReward(MOPalpationEnv(**(constants or {})))
+
+
+def make_env_v2(constants: dict[str, float] | None) -> Any:
+    from sb3_rlap.common.wrappers import UnitLinearReward
+    from sb3_rlap.envs.palpation import MOPalpationV2Env
+
+    return UnitLinearReward(MOPalpationV2Env(**(constants or {})))
 
 
 def last_step(env: Any, info: dict[str, Any]) -> dict[str, float]:
@@ -97,6 +121,7 @@ def last_step(env: Any, info: dict[str, Any]) -> dict[str, float]:
         "end_buckled": float(info["buckled"]),
         "end_force": float(info["force"]),
         "end_d_mm": 1e3 * float(info["d"]),
+        **({"held": float(info["is_success_held"])} if "is_success_held" in info else {}),
     }
 
 
@@ -116,7 +141,8 @@ def run(names: list[str], seeds: list[int], stage: str) -> None:
             if json.dumps([constants, seed]) in done:
                 continue
             start = time.perf_counter()
-            metrics = train_and_evaluate(constants, seed, make=make_env, entry=HP_ENTRY, last_step=last_step)
+            make = make_env_v2 if CANDIDATES is V2_CANDIDATES else make_env
+            metrics = train_and_evaluate(constants, seed, make=make, entry=HP_ENTRY, last_step=last_step)
             metrics = {k: v for k, v in metrics.items() if k not in ("failed_theta", "failed_x")}
             row = {"stage": stage, "candidate": name, "constants": constants, "seed": seed, "steps": 10000}
             row.update(metrics, wall_seconds=round(time.perf_counter() - start, 1))
@@ -135,19 +161,22 @@ def table() -> str:
     groups: dict[str, list[dict[str, Any]]] = {}
     for row in load_results():
         groups.setdefault(row["candidate"], []).append(row)
+    v2 = CANDIDATES is V2_CANDIDATES
     lines = [
-        "| candidate | constants (changed from v0) | seeds | SR mean (std) | ER mean (std) | failed / 20 | length |",
-        "|---|---|---|---:|---:|---:|---:|",
+        f"| candidate | constants (changed from {'v2' if v2 else 'v0'}) | seeds | SR mean (std) | ER mean (std) | "
+        f"failed / 20 | length |{' SR held |' if v2 else ''}",
+        f"|---|---|---|---:|---:|---:|---:|{'---:|' if v2 else ''}",
     ]
     for name, runs in groups.items():
         sr, er = np.array([r["SR"] for r in runs]), np.array([r["ER"] for r in runs])
         sr_std, er_std = (sr.std(ddof=1), er.std(ddof=1)) if len(runs) > 1 else (0.0, 0.0)
         seeds = ",".join(str(r["seed"]) for r in sorted(runs, key=lambda r: r["seed"]))
-        constants = ", ".join(f"{k}={describe(v)}" for k, v in runs[0]["constants"].items()) or "(v0)"
+        constants = ", ".join(f"{k}={describe(v)}" for k, v in runs[0]["constants"].items()) or "(defaults)"
         failed = np.mean([r["failed"] for r in runs])
         length = np.mean([r["mean_length"] for r in runs])
         metrics = f"{sr.mean():.3f} ({sr_std:.3f}) | {er.mean():.2f} ({er_std:.2f}) | {failed:.1f} | {length:.1f}"
-        lines.append(f"| {name} | {constants} | {seeds} | {metrics} |")
+        held = f" {np.mean([r['held'] for r in runs]):.3f} |" if v2 else ""
+        lines.append(f"| {name} | {constants} | {seeds} | {metrics} |{held}")
     return "\n".join(lines)
 
 
@@ -157,7 +186,12 @@ def main() -> None:
     parser.add_argument("--candidates", nargs="+", default=None)
     parser.add_argument("--seeds", nargs="+", type=int, default=None)
     parser.add_argument("--stage", default="screen", help="label of the runs in the results file (screen, confirm)")
+    parser.add_argument("--version", choices=["v1", "v2"], default="v1", help="which palpation task to calibrate")
     args = parser.parse_args()
+    if args.version == "v2":
+        global CANDIDATES, RESULTS, HP_ENTRY
+        CANDIDATES, RESULTS = V2_CANDIDATES, os.path.join(HERE, "results_palpation_v2.jsonl")
+        HP_ENTRY = "sb3_rlap/Palpation-v2"
     if args.command == "screen":
         run(args.candidates or list(CANDIDATES), args.seeds or [0, 1, 2], args.stage)
     else:

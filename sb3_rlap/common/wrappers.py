@@ -10,6 +10,8 @@ import numpy as np
 from mo_gymnasium.wrappers import LinearReward
 from stable_baselines3.common.monitor import Monitor
 
+from sb3_rlap.common.danger_region import FeatureFunction
+
 
 class UnitLinearReward(LinearReward):
     """MO-Gymnasium's ``LinearReward`` with unit weights (scalar reward = sum of the objectives).
@@ -112,11 +114,22 @@ class BoundProximityObjectives(gym.Wrapper):
     :param state_bounds: ``(2, obs_dim)`` low/high, ``+-inf`` for unbounded dimensions (default: the env's
         ``state_bounds`` attribute); they need not end the episode
     :param reward_key: the info key of the vector reward
+    :param danger_features: bounded features of the observation, ``obs (n, obs_dim) -> (n, k)``, each bounded
+        feature adding one objective ``exp(-10 |f_j - c_j| / half_width_j)`` after the state dimensions' (default:
+        the env's ``danger_features`` attribute, if it has one), as RLAP's ``danger_features``
+    :param feature_bounds: ``(2, k)`` low/high of the features (default: the env's ``feature_bounds``)
     """
 
-    def __init__(self, env: gym.Env, state_bounds: np.ndarray | list | None = None, reward_key: str = "vector_reward"):
+    def __init__(
+        self,
+        env: gym.Env,
+        state_bounds: np.ndarray | list | None = None,
+        reward_key: str = "vector_reward",
+        danger_features: FeatureFunction | None = None,
+        feature_bounds: np.ndarray | list | None = None,
+    ):
         super().__init__(env)
-        from sb3_rlap.common.danger_region import validate_state_bounds
+        from sb3_rlap.common.danger_region import check_features, validate_state_bounds
 
         space = env.observation_space
         if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
@@ -129,18 +142,36 @@ class BoundProximityObjectives(gym.Wrapper):
                     "BoundProximityObjectives needs bounds: pass state_bounds=[[low...], [high...]] (+-inf for "
                     "unbounded dimensions) or give the env a state_bounds attribute"
                 ) from error
-        self.state_bounds = validate_state_bounds(state_bounds, space.shape[0])
+        if danger_features is None and feature_bounds is None and hasattr(env.unwrapped, "danger_features"):
+            danger_features, feature_bounds = (
+                env.get_wrapper_attr("danger_features"),
+                env.get_wrapper_attr("feature_bounds"),
+            )
+        self.danger_features = danger_features
+        self.feature_bounds = (
+            None if danger_features is None else check_features(danger_features, feature_bounds, space.shape[0])  # type: ignore[arg-type]
+        )
+        has_features = self.feature_bounds is not None and np.isfinite(self.feature_bounds).all(axis=0).any()
+        self.state_bounds = validate_state_bounds(state_bounds, space.shape[0], require_bounded=not has_features)
         self.reward_key = reward_key
         bounded = np.isfinite(self.state_bounds).all(axis=0)
         self.bounded_dims = np.flatnonzero(bounded)
         low, high = self.state_bounds[:, self.bounded_dims]
         self.center, self.half_width = (low + high) / 2.0, (high - low) / 2.0
+        self.bounded_features = (
+            np.array([], dtype=int)
+            if self.feature_bounds is None
+            else np.flatnonzero(np.isfinite(self.feature_bounds).all(axis=0))
+        )
+        if len(self.bounded_features):
+            f_low, f_high = self.feature_bounds[:, self.bounded_features]  # type: ignore[index]
+            self.feature_center, self.feature_half_width = (f_low + f_high) / 2.0, (f_high - f_low) / 2.0
         try:
             inner = env.get_wrapper_attr("reward_space")
         except AttributeError:
             inner = gym.spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32)
         self.n_env_objectives = int(np.prod(inner.shape))
-        k = len(self.bounded_dims)
+        k = len(self.bounded_dims) + len(self.bounded_features)
         self.reward_space = gym.spaces.Box(
             np.concatenate([inner.low.reshape(-1), np.zeros(k)]).astype(np.float32),
             np.concatenate([inner.high.reshape(-1), np.ones(k)]).astype(np.float32),
@@ -150,9 +181,16 @@ class BoundProximityObjectives(gym.Wrapper):
         self.planning_only_objectives = list(range(self.n_env_objectives, self.n_env_objectives + k))
 
     def proximity(self, observation: np.ndarray) -> np.ndarray:
-        """The bound-proximity objectives of a state, one per bounded dimension."""
-        distance = np.abs(np.asarray(observation, dtype=np.float64)[self.bounded_dims] - self.center)
-        return np.exp(-10.0 * distance / self.half_width)
+        """The bound-proximity objectives of a state, one per bounded dimension, then one per bounded feature."""
+        observation = np.asarray(observation, dtype=np.float64)
+        distance = np.abs(observation[self.bounded_dims] - self.center)
+        proximity = np.exp(-10.0 * distance / self.half_width)
+        if not len(self.bounded_features):
+            return proximity
+        assert self.danger_features is not None
+        features = np.asarray(self.danger_features(observation[None]), dtype=np.float64)[0, self.bounded_features]
+        feature_proximity = np.exp(-10.0 * np.abs(features - self.feature_center) / self.feature_half_width)
+        return np.concatenate([proximity, feature_proximity])
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
         observation, reward, terminated, truncated, info = self.env.step(action)

@@ -31,6 +31,7 @@ _TASKS = {
     "MOCartPole-v1": ("mo-cartpole-v1", "sb3_rlap.envs.cartpole:MOCartPoleV1Env"),
     "Palpation-v0": ("mo-palpation-v0", "sb3_rlap.envs.palpation:MOPalpationEnv"),
     "Palpation-v1": ("mo-palpation-v1", "sb3_rlap.envs.palpation:MOPalpationV1Env"),
+    "Palpation-v2": ("mo-palpation-v2", "sb3_rlap.envs.palpation:MOPalpationV2Env"),
 }
 
 

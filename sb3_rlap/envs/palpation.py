@@ -593,3 +593,56 @@ def proportional_controller(obs: np.ndarray, env: gym.Env, gain: float = 1.0) ->
     target[2] = -base.kinematic_depth(base.desired_force)
     target[5] = state[5]
     return np.clip(gain * (target - state) / (base.max_velocities * base.dt), -1.0, 1.0).astype(np.float32)
+
+
+class MOPalpationV2Env(MOPalpationV1Env):
+    """Palpation-v2: the paper's success and its confined area (issue 20, ``docs/palpation.md``).
+
+    Registered as ``sb3_rlap/mo-palpation-v2`` (this class) and ``sb3_rlap/Palpation-v2`` (scalarised). The physics
+    and rewards are v1's; the constructor defaults are v2's calibration (``docs/calibration.md``). Two changes:
+
+    - **Success is the paper's**: ``info["is_success"]`` on an episode's last step says whether the force band
+      ``|F - Fd| < 0.15 Fd`` was *reached* inside the bounds at some step (the paper: "apply a force F ... within
+      the confined moving space in less than 50 steps"), even if the episode failed later. The v0/v1 definition,
+      in the band on the last step (reach and hold), is ``info["is_success_held"]``. Success does not end the
+      episode (the rewards are positive: ending on success would teach an agent to hover short of it), and
+      ``info["failure"]`` on the last step says whether a bound ended it, success or not.
+    - **The dangerous region is on F, dn and d_alpha**, the quantities whose crossing ends the episode, as the
+      paper's ``bound_f``, ``bound_n``, ``bound_alpha``: :meth:`danger_features` computes them from the
+      observation with the env's own contact model (the contact is quasi-static, a function of the 7 observed
+      values, so they are exact up to the observation's float32 rounding and its clipping to the workspace box),
+      and ``feature_bounds`` holds ``+-bound`` for each (centred on 0, so a state is in danger from 80 % of the
+      bound: F > 4.8 N, dn > 8 mm, d_alpha > 0.24 rad at v2's defaults). ``state_bounds`` bounds no raw dimension.
+    """
+
+    #: The columns of :meth:`danger_features`.
+    FEATURES = ("force [N]", "dn [mm]", "d_alpha [deg]")
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.state_bounds = np.stack([np.full(7, -np.inf), np.full(7, np.inf)])
+        bounds = np.array([self.bound_force, 1e3 * self.bound_normal, math.degrees(self.bound_angle)])
+        self.feature_bounds = np.stack([-bounds, bounds])
+        self._reached = False
+
+    def danger_features(self, obs: np.ndarray) -> np.ndarray:
+        """``(F [N], dn [mm], d_alpha [deg])`` of each observation, ``(n, 7) -> (n, 3)``, by the contact model."""
+        rows = np.asarray(obs, dtype=float).reshape(-1, 7)
+        values = np.empty((len(rows), 3))
+        for i, row in enumerate(rows):
+            q = self.contact_state(self.state_from_obs(row))
+            values[i] = q["force"], 1e3 * q["dn"], math.degrees(q["d_alpha"])
+        return values
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        self._reached = False
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool, dict]:
+        obs, rewards, terminated, truncated, info = super().step(action)
+        self._reached = self._reached or info["in_band"]
+        if terminated or truncated:
+            info["is_success_held"] = info["is_success"]
+            info["is_success"] = self._reached
+            info["failure"] = terminated
+        return obs, rewards, terminated, truncated, info

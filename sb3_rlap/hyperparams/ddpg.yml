@@ -64,3 +64,12 @@ sb3_rlap/Palpation-v1:
 sb3_rlap/mo-palpation-v1:
   <<: *palpation
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
+
+# v2 (docs/palpation.md): the paper's success (the band reached) and danger on F, dn and d_alpha; the same
+# settings, the env's constants calibrated with DDPG runs only (docs/calibration.md).
+sb3_rlap/Palpation-v2:
+  <<: *palpation
+
+sb3_rlap/mo-palpation-v2:
+  <<: *palpation
+  env_wrapper: sb3_rlap.common.wrappers.linear_reward
