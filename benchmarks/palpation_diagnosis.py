@@ -10,6 +10,11 @@ episode on the radial distance ``dn = sqrt(x^2 + y^2) > bound_n``. The box ``|x|
 dangerous region reaches out to a radius of ``0.8 sqrt(2) bound_n = 1.13 bound_n``, beyond the failure circle: a
 diagonal drift can fail on ``dn`` with both coordinates below 80 % of their bound, and the planner is never asked.
 For RLAP-MOP the planned steps are summarised as in ``cartpole_diagnosis.py`` (the same spy and table).
+
+On an env with bounded features (``Palpation-v2``: F, dn and d_alpha from the observation) the dangerous region is
+the one RLAP uses, on the features, and a failure is the env's ``info["failure"]``. Both versions also count the
+failures the planner saw coming: those with a planned step among the 5 steps before them (the failing one
+included).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import sys
 from collections import Counter
 from typing import Any
 
+import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -32,6 +38,8 @@ from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
 from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
 
 ENV_ID = "sb3_rlap/Palpation-v1"
+#: A failure "was seen coming" when a planned action was executed in its last SEEN_WINDOW steps.
+SEEN_WINDOW = 5
 
 
 class EpisodeEnds(BaseCallback):
@@ -61,7 +69,10 @@ class EpisodeEnds(BaseCallback):
                 )
                 if value > bound
             ]
-            failed = not info.get("TimeLimit.truncated", False) and not info.get("is_success", False) and crossed
+            if "failure" in info:  # v2: success (the band reached) does not excuse a later failure
+                failed = bool(info["failure"])
+            else:
+                failed = not info.get("TimeLimit.truncated", False) and not info.get("is_success", False) and crossed
             self.ends.append({"failed": bool(failed), "crossed": "+".join(crossed), "saw_danger": self._in_danger})
             if failed:
                 self.failure_steps.append(int(self.num_timesteps))
@@ -75,13 +86,19 @@ def diagnose(env_id: str, algo: str, seed: int) -> dict[str, Any]:
     env = make_env_factory(env_id, None)()
     base = env.unwrapped
     kwargs, _ = model_kwargs(params, action_dim=env.action_space.shape[0])  # type: ignore[index]
-    danger = DangerRegion(base.state_bounds, float(params.get("danger_fraction", 0.8)))  # type: ignore[attr-defined]
+    fraction = float(params.get("danger_fraction", 0.8))
+    features = getattr(base, "danger_features", None), getattr(base, "feature_bounds", None)
+    danger = DangerRegion(base.state_bounds, fraction, len(base.state_bounds[0]), *features)  # type: ignore[attr-defined]
     model = algorithms()[algo]("MlpPolicy", env, seed=seed, device="cpu", **kwargs)
     spy = PlannedSteps(model) if algo != "ddpg" else None
     callback = EpisodeEnds(danger, base)
     model.learn(int(params["n_timesteps"]), callback=callback)
     failures = [end for end in callback.ends if end["failed"]]
     planned = planned_summary(spy, callback.failure_steps, len(danger.center)) if spy is not None else {}
+    if spy is not None:
+        steps = np.array([row["step"] for row in spy.rows], dtype=int)
+        seen = [bool(((steps >= f - SEEN_WINDOW) & (steps < f)).any()) for f in callback.failure_steps]
+        planned["failures_planned_within_5"] = int(sum(seen))
     return {
         "algo": algo,
         "seed": seed,
@@ -104,13 +121,17 @@ def main() -> None:
     th.set_num_threads(1)
     rows = [diagnose(args.env, algo, seed) for algo in ("ddpg", "rlap_mop") for seed in range(args.seeds)]
     print(f"{args.env}, the package's settings, 10000 training steps; failures: training episodes ended by a bound")
-    print("| algorithm | seed | episodes | failures | failed on | failures never in danger (of them dn) | planned |")
-    print("|---|---:|---:|---:|---|---:|---:|")
+    print(
+        "| algorithm | seed | episodes | failures | failed on | failures never in danger (of them dn) | planned | "
+        f"failures with a plan in their last {SEEN_WINDOW} steps |"
+    )
+    print("|---|---:|---:|---:|---|---:|---:|---:|")
     for row in rows:
         on = ", ".join(f"{k}: {v}" for k, v in sorted(row["failed_on"].items()))
         print(
             f"| {row['algo']} | {row['seed']} | {row['episodes']} | {row['failures']} | {on} | "
-            f"{row['failures_never_in_danger']} ({row['dn_failures_never_in_danger']}) | {row['planned_steps']} |"
+            f"{row['failures_never_in_danger']} ({row['dn_failures_never_in_danger']}) | {row['planned_steps']} | "
+            f"{row.get('failures_planned_within_5', '—')} |"
         )
     print_planned_steps_and_save(rows, args)
 

@@ -1,6 +1,8 @@
 """The mechanism table of the planning study (issue 19) from the study's benchmark folders.
 
     python benchmarks/v1/study/summarize.py [--root benchmarks/v1/study] [--reference paper] [--base ddpg]
+    python benchmarks/v1/study/summarize.py --rows ddpg=benchmarks/v1/cartpole_paper:ddpg \
+        paper=benchmarks/v1/cartpole_paper:rlap_mop guarded=benchmarks/v1/confirm/cartpole_paper:rlap_mop
 
 One row per folder (a variant of RLAP-MOP, or the base): final ER and SR of the deterministic policy, training
 failures per 1000 steps, the planned share of training steps, the planner audit's figures over the run
@@ -31,11 +33,14 @@ AUDIT = (
 )
 
 
-def per_seed(folder: str) -> dict[str, dict[str, float]]:
-    """The per-seed records of the folder's one algorithm."""
+def per_seed(folder: str, algo: str | None = None) -> dict[str, dict[str, float]]:
+    """The per-seed records of ``algo`` in a benchmark folder (default: the folder's one algorithm)."""
     with open(os.path.join(folder, "summary.json")) as file:
         summary = json.load(file)
-    (entry,) = summary["algorithms"].values()
+    if algo is None:
+        (entry,) = summary["algorithms"].values()
+    else:
+        entry = summary["algorithms"][algo]
     return entry["per_seed"]
 
 
@@ -57,12 +62,26 @@ def compare(values: np.ndarray, other: np.ndarray | None) -> str:
     return f"{p:.2g} / {cohens_d(values, other):+.2f}"
 
 
-def table(root: str, reference: str, base: str) -> str:
+def study_rows(root: str, reference: str, base: str) -> dict[str, dict[str, dict[str, float]]]:
+    """Every folder of ``root`` with a summary, the base and the reference first."""
     folders = sorted(name for name in os.listdir(root) if os.path.exists(os.path.join(root, name, "summary.json")))
     order = [name for name in (base, reference) if name in folders] + [
         name for name in folders if name not in (base, reference)
     ]
-    records = {name: per_seed(os.path.join(root, name)) for name in order}
+    return {name: per_seed(os.path.join(root, name)) for name in order}
+
+
+def named_rows(specs: list[str]) -> dict[str, dict[str, dict[str, float]]]:
+    """``label=folder[:algo]`` specs, in their order."""
+    rows = {}
+    for spec in specs:
+        label, _, where = spec.partition("=")
+        folder, _, algo = where.partition(":")
+        rows[label] = per_seed(folder, algo or None)
+    return rows
+
+
+def table(records: dict[str, dict[str, dict[str, float]]], reference: str, base: str) -> str:
     base_er = column(records[base], "ER") if base in records else None
     ref_er = column(records[reference], "ER") if reference in records else None
     head = ["variant", "seeds", "ER", "SR", "failures / 1000", "planned %", *[label for _, label in AUDIT]]
@@ -84,8 +103,10 @@ def main() -> None:
     parser.add_argument("--root", default=os.path.dirname(os.path.abspath(__file__)))
     parser.add_argument("--reference", default="paper", help="the folder of the paper's RLAP-MOP")
     parser.add_argument("--base", default="ddpg", help="the folder of the base algorithm")
+    parser.add_argument("--rows", nargs="+", metavar="LABEL=FOLDER[:ALGO]", help="these rows instead of --root's")
     args = parser.parse_args()
-    print(table(args.root, args.reference, args.base))
+    records = named_rows(args.rows) if args.rows else study_rows(args.root, args.reference, args.base)
+    print(table(records, args.reference, args.base))
 
 
 if __name__ == "__main__":
