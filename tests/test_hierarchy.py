@@ -145,7 +145,7 @@ def test_import_sb3_rlap_leaves_the_experiment_side_out() -> None:
 def test_soft_update_is_sb3_polyak_update_bit_for_bit() -> None:
     from stable_baselines3.common.utils import polyak_update
 
-    from sb3_rlap.rlap.rlap import SoftUpdate
+    from sb3_rlap.rlap.soft_update import SoftUpdate
 
     th.manual_seed(0)
     nets = [th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 2)) for _ in range(3)]

@@ -9,12 +9,12 @@ import mo_gymnasium
 import numpy as np
 import pytest
 import torch as th
+from scipy.stats import spearmanr
 from stable_baselines3.common.noise import NormalActionNoise
 
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.common.reward_model import resolve_targets
 from sb3_rlap.common.wrappers import BoundProximityObjectives, UnitLinearReward
-from sb3_rlap.rlap.rlap import spearman
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 GRID = np.linspace(-1.0, 1.0, 21, dtype=np.float32)[:, None]
@@ -57,7 +57,7 @@ def predicted_ranking(model, states: np.ndarray, objective: int, truth) -> float
         obs = th.as_tensor(np.repeat(state[None], len(GRID), axis=0), dtype=th.float32)
         with th.no_grad():
             predicted = model.reward_model(obs, th.as_tensor(GRID))[:, objective].numpy()
-        correlations.append(spearman(predicted, truth(state, GRID)))
+        correlations.append(spearmanr(predicted, truth(state, GRID)).statistic)
     return float(np.mean(correlations))
 
 

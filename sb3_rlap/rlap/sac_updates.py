@@ -17,7 +17,9 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPSACPolicy
-from sb3_rlap.rlap.rlap import RLAP, SoftUpdate
+from sb3_rlap.rlap.losses import checked
+from sb3_rlap.rlap.rlap import RLAP
+from sb3_rlap.rlap.soft_update import SoftUpdate
 
 
 class SACUpdates(RLAP, SAC):
@@ -75,7 +77,7 @@ class SACUpdates(RLAP, SAC):
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = self.critic(data.observations, data.actions)
             critic_loss: th.Tensor = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
-            critic_losses.append(self._checked("critic loss", critic_loss))
+            critic_losses.append(checked("critic loss", critic_loss))
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self.critic.optimizer.step()

@@ -1,0 +1,242 @@
+"""RLAP's decision module: in the dangerous region the planner chooses the action, elsewhere the base algorithm's
+own exploration does; the guards decide what is done with a plan (executed, clipped, accepted)."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from sb3_rlap.common.buffers import PlannedPairsBuffer
+from sb3_rlap.common.danger_region import DangerRegion
+from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
+from sb3_rlap.rlap.imitation import conservative_q
+
+#: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
+#: imitated. The other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``,
+#: ``imitation_filter``) default to the preset's values and override them one by one.
+PLANNING_PRESETS: dict[str, dict[str, Any]] = {
+    "paper": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="always", imitation_filter="none"),
+}
+
+
+def resolve_guards(planning: str, **guards: Any) -> dict[str, Any]:
+    """The guard arguments of the ``planning`` preset, each one given (not ``None``) overriding its preset value.
+
+    :param planning: a name of :data:`PLANNING_PRESETS`
+    :param guards: ``execute_plans``, ``trust_region``, ``plan_acceptance``, ``imitation_filter``
+    :raises ValueError: an unknown preset or a value out of range
+    """
+    if planning not in PLANNING_PRESETS:
+        raise ValueError(f"planning must be one of {sorted(PLANNING_PRESETS)}, got {planning!r}")
+    preset = PLANNING_PRESETS[planning]
+    resolved = {name: preset[name] if value is None else value for name, value in guards.items()}
+    if not float(resolved["trust_region"]) > 0:
+        raise ValueError(
+            f"trust_region must be > 0 (in the scaled action box [-1, 1]; inf: none), got {resolved['trust_region']}"
+        )
+    if resolved["plan_acceptance"] not in ("always", "q"):
+        raise ValueError(f"plan_acceptance must be 'always' or 'q', got {resolved['plan_acceptance']!r}")
+    if resolved["imitation_filter"] not in ("none", "q"):
+        raise ValueError(f"imitation_filter must be 'none' or 'q', got {resolved['imitation_filter']!r}")
+    return resolved
+
+
+class DecisionModule(OffPolicyAlgorithm):
+    """The decision module of :class:`sb3_rlap.rlap.RLAP` (a mixin): ``_sample_action`` hands the states in
+    danger to the planner during training, ``predict(plan=True)`` at inference.
+
+    Per log window it counts the steps decided and planned, the planner's calls and time, the Pareto-set
+    sizes and the plans the acceptance test rejected (:meth:`_decision_stats`).
+    """
+
+    policy: Any
+    critic: Any
+    planner: Planner
+    planning_model: PlanningModel
+    reward_model: Any
+    danger_region: DangerRegion
+    planned_pairs: PlannedPairsBuffer | None
+    planner_rng: np.random.Generator | None
+    inference_planner_rng: np.random.Generator
+    observations_normalized: bool
+    warm_start: bool
+    execute_plans: bool
+    trust_region: float
+    plan_acceptance: str
+    acceptance_margin: float
+    plan_listener: Any
+    planner_fallbacks: int
+    total_planned_steps: int
+    _count_blind: Callable[[th.Tensor], None]
+
+    def _reset_decision_stats(self) -> None:
+        self._decision_steps = 0
+        self._planned_steps = 0
+        self._planner_calls = 0
+        self._planner_time = 0.0
+        self._pareto_total = 0
+        self._rejected_steps = 0
+
+    def _decision_stats(self) -> dict[str, float]:
+        """The decision module's ``rlap/*`` scalars of the log window; a ratio without a denominator (no planner
+        call, no planned step) is left out rather than logged as 0."""
+        stats: dict[str, float] = {"rlap/planner_calls": self._planner_calls}
+        if self._decision_steps:
+            stats["rlap/planned_fraction"] = self._planned_steps / self._decision_steps
+        if self._planner_calls:
+            stats["rlap/planner_ms"] = 1000.0 * self._planner_time / self._planner_calls
+        stats["rlap/planner_fallbacks"] = self.planner_fallbacks
+        offered = self._planned_steps + self._rejected_steps
+        if self.plan_acceptance != "always" and offered:
+            stats["rlap/plan_rejected_fraction"] = self._rejected_steps / offered
+        if isinstance(self.planner, MultiObjectivePlanner) and self._planned_steps:
+            stats["rlap/pareto_size"] = self._pareto_total / self._planned_steps
+        return stats
+
+    def _raw_obs(self, obs: np.ndarray) -> np.ndarray:
+        """Observations in physical units (before VecNormalize), where the bounds are defined."""
+        if self._vec_normalize_env is not None:
+            return self._vec_normalize_env.unnormalize_obs(obs)  # type: ignore[return-value]
+        if self.observations_normalized:
+            raise ValueError(
+                "this model was trained on VecNormalize-normalised observations, but has no VecNormalize now, so "
+                "the dangerous region cannot be judged in physical units: give it the statistics, e.g. "
+                "model.set_env(VecNormalize.load(path, venv)) or load(path, env=that VecNormalize)"
+            )
+        return obs
+
+    def _plan(
+        self,
+        obs: np.ndarray,
+        raw_obs: np.ndarray,
+        policy_actions: np.ndarray,
+        rng: np.random.Generator,
+        check_blind: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Scaled actions for ``obs`` in danger: the planner's, or the policy's where planning fails.
+
+        :param obs: observations as the networks see them, ``(k, obs_dim)``
+        :param raw_obs: the same, raw
+        :param policy_actions: the scaled actions to fall back to, ``(k, d)``
+        :param rng: the stream the search draws from
+        :param check_blind: count (and warn once about) objectives the model cannot tell actions apart by
+        :return: the actions, the rows that were planned, and the summed Pareto-set size of those
+        """
+        actions = policy_actions.copy()
+        finite = np.isfinite(obs).all(axis=1)
+        rows = np.flatnonzero(finite)
+        pareto_total = 0
+        if len(rows):
+            obs_tensor = th.as_tensor(obs[finite], dtype=th.float32, device=self.device)
+            with th.no_grad():
+                warm = th.as_tensor(policy_actions[finite], device=self.device) if self.warm_start else None
+                result = self.planner.plan(obs_tensor, self.planning_model, rng, warm)
+                predicted = self.reward_model(obs_tensor, th.as_tensor(result.actions, device=self.device))
+                if check_blind:
+                    self._count_blind(obs_tensor)
+            valid = np.isfinite(result.actions).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
+            rows = rows[valid]
+            actions[rows] = result.actions[valid]
+            pareto_total = int(result.pareto_sizes[valid].sum())
+        n_fallbacks = len(obs) - len(rows)
+        if n_fallbacks:
+            if self.planner_fallbacks == 0:
+                warnings.warn(
+                    "RLAP planner fell back to the policy's action: NaN or inf in the observation or in the reward "
+                    "model's output (counted in rlap/planner_fallbacks; warned once)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+            self.planner_fallbacks += n_fallbacks
+        return actions, rows, pareto_total
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        self._decision_steps += n_envs
+        if self.num_timesteps < learning_starts:
+            return action, buffer_action
+        assert self._last_obs is not None and self.planner_rng is not None and self.planned_pairs is not None
+        obs = np.asarray(self._last_obs)
+        raw_obs = self._raw_obs(obs)
+        danger = np.flatnonzero(self.danger_region(raw_obs))
+        if len(danger):
+            start = time.perf_counter()
+            planned, rows, pareto_total = self._plan(
+                obs[danger], raw_obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
+            )
+            if self.plan_listener is not None or math.isfinite(self.trust_region) or self.plan_acceptance != "always":
+                planned, rows = self._guard_plans(obs[danger], planned, rows, danger)
+            if self.execute_plans:
+                buffer_action[danger[rows]] = planned[rows]
+                action = self.policy.unscale_action(buffer_action)
+            self._planner_time += time.perf_counter() - start
+            self._planner_calls += 1 if self.planner.batched else len(danger)
+            self._pareto_total += pareto_total
+            self._planned_steps += len(rows)
+            self.total_planned_steps += len(rows)
+            self.planned_pairs.add(raw_obs[danger][rows], planned[rows])
+        return action, buffer_action
+
+    def _guard_plans(
+        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The trust region and the acceptance test applied to the plans of ``rows``; the audit told of them.
+
+        :param obs: the states in danger as the networks see them, ``(k, obs_dim)``
+        :param planned: their scaled actions (planned in ``rows``), ``(k, d)``
+        :param rows: the rows that were planned
+        :param env_indices: the envs the rows belong to
+        :return: the (clipped) actions and the rows whose plan stands
+        """
+        obs_tensor = th.as_tensor(obs, dtype=th.float32, device=self.device)
+        with th.no_grad():
+            own = self.policy._predict(obs_tensor, deterministic=True).cpu().numpy()
+            if math.isfinite(self.trust_region):
+                planned = planned.copy()
+                planned[rows] = np.clip(planned[rows], own[rows] - self.trust_region, own[rows] + self.trust_region)
+            q_plan = conservative_q(self.critic, obs_tensor, th.as_tensor(planned, device=self.device)).cpu().numpy()
+            q_own = conservative_q(self.critic, obs_tensor, th.as_tensor(own, device=self.device)).cpu().numpy()
+        accepted = np.ones(len(rows), dtype=bool)
+        if self.plan_acceptance == "q":
+            accepted = q_plan[rows] > q_own[rows] + self.acceptance_margin
+            self._rejected_steps += int((~accepted).sum())
+        if self.plan_listener is not None:
+            self.plan_listener(env_indices[rows], planned[rows], own[rows], q_plan[rows], q_own[rows], accepted)
+        return planned, rows[accepted]
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        plan: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """As SB3's ``predict``; with ``plan=True`` observations in the dangerous region get the
+        planner's action instead of the policy's (the paper's Fig. 5). Observations are taken as
+        the networks see them (normalised, if the model has a ``VecNormalize``). Planning here draws
+        from its own random stream and counts nothing, so it leaves training exactly as it was."""
+        action, state = super().predict(observation, state, episode_start, deterministic)
+        if not plan:
+            return action, state
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = obs.reshape(-1, obs.shape[-1])
+        raw_obs = self._raw_obs(obs)
+        danger = self.danger_region(raw_obs)
+        if danger.any():
+            scaled = self.policy.scale_action(np.asarray(action).reshape(len(obs), -1))
+            scaled[danger], _, _ = self._plan(obs[danger], raw_obs[danger], scaled[danger], self.inference_planner_rng)
+            action = self.policy.unscale_action(scaled)
+            action = action[0] if single else action
+        return action, state

@@ -1,0 +1,94 @@
+"""The imitation term: ``lambda * MSD`` between the actor's actions and the ``H`` newest planned actions (paper
+eq. 12), its Q-filter, and the ``lambda`` schedule."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from sb3_rlap.common.buffers import PlannedPairsBuffer
+from sb3_rlap.rlap.losses import checked
+
+
+def conservative_q(critic: Any, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    """The minimum over an SB3 critic's Q-networks (DDPG's one, TD3's and SAC's two), shape ``(N,)``."""
+    return th.cat(critic(obs, actions), dim=1).min(dim=1).values
+
+
+class Imitation(OffPolicyAlgorithm):
+    """The actor's imitation of the planned actions in :class:`sb3_rlap.rlap.RLAP` (a mixin).
+
+    ``lambda`` (``current_msd_coef``) grows by ``(1 + msd_coef_growth)`` per finished episode and, with the
+    planned pairs, is training state that ``save()`` carries.
+    """
+
+    actor: Any
+    critic: Any
+    planned_pairs: PlannedPairsBuffer | None
+    current_msd_coef: float
+    msd_coef_growth: float
+    imitation_filter: str
+    _msd_episodes_seen: int
+    _imitated_fraction: list[float]  # per gradient step with imitation_filter='q', since the last train() log
+
+    def _grow_msd_coef(self) -> None:
+        finished = self._episode_num - self._msd_episodes_seen
+        if finished > 0:
+            self.current_msd_coef *= (1.0 + self.msd_coef_growth) ** finished
+            self._msd_episodes_seen = self._episode_num
+
+    def _planned_batch(self) -> tuple[th.Tensor, th.Tensor] | None:
+        """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none or
+        ``lambda`` is 0 (no imitation)."""
+        assert self.planned_pairs is not None
+        if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0:
+            return None
+        obs, actions = self.planned_pairs.pairs()
+        if self._vec_normalize_env is not None:
+            obs = self._vec_normalize_env.normalize_obs(obs)  # type: ignore[assignment]
+        return th.as_tensor(obs, device=self.device), th.as_tensor(actions, device=self.device)
+
+    def _msd_term(
+        self, actor_actions: th.Tensor, planned_obs: th.Tensor, planned_actions: th.Tensor
+    ) -> tuple[th.Tensor, float]:
+        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with ``imitation_filter="q"`` the pairs
+        whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
+        squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
+        if self.imitation_filter == "q":
+            with th.no_grad():
+                better = conservative_q(self.critic, planned_obs, planned_actions) > conservative_q(
+                    self.critic, planned_obs, actor_actions.detach()
+                )
+            self._imitated_fraction.append(better.float().mean().item())
+            squared = squared * better
+        msd = squared.mean()
+        return self.current_msd_coef * msd, msd.item()
+
+    def _actor_step(
+        self,
+        actor_loss: th.Tensor,
+        imitation: tuple[th.Tensor, th.Tensor, th.Tensor] | None,
+        msd_losses: list[float],
+    ) -> float:
+        """One actor step on the base's ``actor_loss`` plus, with ``imitation`` (the actor's actions at the planned
+        states, those states, the planned actions), the MSD term; returns the loss, checked before the step."""
+        if imitation is not None:
+            term, msd = self._msd_term(*imitation)
+            actor_loss = actor_loss + term
+            msd_losses.append(msd)
+        value = checked("actor loss", actor_loss)
+        self.actor.optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor.optimizer.step()
+        return value
+
+    def _record_rlap_losses(self, reward_losses: list[float], msd_losses: list[float]) -> None:
+        if reward_losses and not np.isnan(reward_losses).all():
+            self.logger.record("rlap/reward_model_loss", np.nanmean(reward_losses))
+        self.logger.record("rlap/msd_loss", np.mean(msd_losses) if msd_losses else 0.0)
+        if self._imitated_fraction:
+            self.logger.record("rlap/imitated_fraction", np.mean(self._imitated_fraction))
+            self._imitated_fraction.clear()

@@ -1,0 +1,265 @@
+"""The reward learner: what each objective of the reward model is fitted to, its running reward statistics,
+one regression step per gradient step, and two checks that the fit is of use to the planner (the held-back fit
+score and the blind-model probes)."""
+
+from __future__ import annotations
+
+import warnings
+from collections import deque
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from scipy.stats import spearmanr
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from sb3_rlap.common.buffers import VectorRewardReplayBuffer, VectorRewardReplayBufferSamples
+from sb3_rlap.common.reward_model import (
+    RewardModel,
+    RewardTargets,
+    check_reward_range,
+    resolve_targets,
+    warn_unrepresentable,
+)
+from sb3_rlap.rlap.losses import checked
+
+#: A planned state's objective is "blind" when the model's predictions for PROBE_ACTIONS uniform actions
+#: spread less than BLIND_FRACTION of that objective's spread in the replay buffer (in the fitted space).
+PROBE_ACTIONS = 16
+BLIND_FRACTION = 1e-3
+#: The reward model's fit is scored on the newest transition of every FIT_EVERY-th train() call, before
+#: any gradient step has seen it (a held-back sample), over a window of the last FIT_WINDOW such rows.
+FIT_EVERY = 4
+FIT_WINDOW = 500
+#: An objective the planner optimises is "unfitted" (warned once) when its held-back R^2 is below UNFITTED_R2
+#: once the fit window holds UNFITTED_ROWS rows: the planner then searches noise for it.
+UNFITTED_R2 = 0.05
+UNFITTED_ROWS = 200
+#: Reward statistics are merged from the replay buffer every STATS_EVERY new transitions.
+STATS_EVERY = 32
+
+
+class RewardLearning(OffPolicyAlgorithm):
+    """The reward learner of :class:`sb3_rlap.rlap.RLAP` (a mixin): fits ``R_nu(s, a)`` to the reward vectors of
+    the replay buffer, one regression step on each of the critic's minibatches.
+
+    Saved with the model: the targets resolved from the first rewards (``reward_targets``), how far the running
+    statistics have read the buffer and which warnings were given. The window of held-back scores and the
+    per-window blind counts are not.
+    """
+
+    policy: Any
+    replay_buffer: VectorRewardReplayBuffer
+    reward_model: RewardModel
+    reward_key: str
+    reward_dim: int | None
+    reward_transform: str | list[str]
+
+    def _init_reward_learning(self) -> None:
+        """The learner's training state that ``save()`` carries (set in the constructor)."""
+        self.reward_targets: list[str] | None = None
+        self._unrepresentable_warned: set[int] = set()
+        self.nonfinite_reward_rows = 0
+        self.blind_warned: set[int] = set()
+        self.unfitted_warned: set[int] = set()
+
+    def _check_declared_rewards(self, reward_space: spaces.Space | None) -> None:
+        """Check ``reward_transform`` against the env's declared ``reward_space`` (kept for ``auto``)."""
+        assert self.reward_dim is not None
+        self._declared_low = None
+        if isinstance(reward_space, spaces.Box) and int(np.prod(reward_space.shape)) == self.reward_dim:
+            low, high = reward_space.low.reshape(-1), reward_space.high.reshape(-1)
+            self._declared_low = low
+            for j, kind in enumerate(resolve_targets(self.reward_transform, self.reward_dim, low, None)):
+                check_reward_range(kind, np.array([low[j], high[j]]), f"the env's reward_space (objective {j})")
+                if kind == "log" and high[j] <= 0:
+                    raise ValueError(
+                        f"reward_transform 'log' fits log r, but objective {j}'s reward_space is [{low[j]:g}, "
+                        f"{high[j]:g}], never > 0: use 'auto' or 'standardize' for it"
+                    )
+        else:
+            resolve_targets(self.reward_transform, self.reward_dim, None, None)  # checks a list's length
+
+    def _setup_reward_learning(self) -> None:
+        """After the policy and the (new, empty) replay buffer are built."""
+        self.reward_model = self.policy.reward_model
+        # A new (empty) replay buffer: its rewards are merged into the statistics from its start.
+        self._stats_pos = self.replay_buffer.pos
+        probes = np.random.default_rng(0).uniform(-1.0, 1.0, size=(PROBE_ACTIONS, self.action_space.shape[0]))  # type: ignore[index]
+        self._probe_actions = th.as_tensor(probes, dtype=th.float32, device=self.device)
+        self._fit_window: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=FIT_WINDOW)
+        self._fit_calls = 0
+        self._targets: RewardTargets | None = None
+
+    def _reset_blind_counts(self) -> None:
+        self._blind_counts = np.zeros(self.reward_dim or 1, dtype=np.int64)
+
+    def targets(self) -> RewardTargets:
+        """The reward model's per-objective targets, ``auto`` resolved from the rewards stored so far (then
+        fixed and saved with the model; before any reward is stored, from the declared ``reward_space``)."""
+        if self._targets is not None:
+            return self._targets
+        if self.reward_targets is None:
+            size = self.replay_buffer.size() if getattr(self, "replay_buffer", None) is not None else 0
+            seen = self._buffer_rewards(0, size) if size else None
+            targets = resolve_targets(self.reward_transform, self.reward_dim or 1, self._declared_low, seen)
+            if not size:
+                return RewardTargets(targets, self.reward_model)
+            self.reward_targets = targets
+            if self.verbose >= 1:
+                print(f"RLAP reward-model targets per objective: {targets}")
+        self._targets = RewardTargets(self.reward_targets, self.reward_model)
+        return self._targets
+
+    def _buffer_rewards(self, start: int, stop: int) -> np.ndarray:
+        """Reward vectors of buffer rows ``start`` up to ``stop`` (modulo the buffer size), all envs, ``(k, m)``."""
+        rows = np.arange(start, stop) % self.replay_buffer.buffer_size
+        return self.replay_buffer.vector_rewards[rows].reshape(-1, self.replay_buffer.reward_dim)
+
+    def _prepare_reward_fit(self) -> None:
+        """Before a train() call's gradient steps: merge new rewards into the statistics, warn about rewards
+        the targets cannot represent, and score the model on the newest transition (not yet trained on)."""
+        targets = self.targets()
+        pos = self.replay_buffer.pos
+        pending = (pos - self._stats_pos) % self.replay_buffer.buffer_size
+        if pending >= STATS_EVERY or (pending and float(self.reward_model.reward_count) == 0):
+            new = self._buffer_rewards(self._stats_pos, self._stats_pos + pending)
+            new = new[np.isfinite(new).all(axis=1)]
+            if len(new):
+                self.reward_model.update_statistics(new)
+                warn_unrepresentable(targets.targets, new, self._unrepresentable_warned, f"info[{self.reward_key!r}]")
+                for j, kind in enumerate(targets.targets):
+                    check_reward_range(kind, new[:, j], f"info[{self.reward_key!r}] (objective {j})")
+            self._stats_pos = pos
+        self._fit_calls += 1
+        if self._fit_calls % FIT_EVERY == 0:
+            self._score_newest_transition(targets)
+
+    def load_replay_buffer(self, *args: Any, **kwargs: Any) -> None:
+        super().load_replay_buffer(*args, **kwargs)
+        # The loaded rewards were merged into the saved statistics when they were first stored.
+        self._stats_pos = self.replay_buffer.pos
+
+    def _score_newest_transition(self, targets: RewardTargets) -> None:
+        if self.replay_buffer.size() == 0:
+            return
+        row = (self.replay_buffer.pos - 1) % self.replay_buffer.buffer_size
+        obs = self.replay_buffer.observations[row]
+        if self._vec_normalize_env is not None:
+            obs = self._vec_normalize_env.normalize_obs(obs)
+        rewards = th.as_tensor(self.replay_buffer.vector_rewards[row], device=self.device)
+        if not th.isfinite(rewards).all():
+            return
+        with th.no_grad():
+            actions = th.as_tensor(self.replay_buffer.actions[row], device=self.device)
+            predicted = self.reward_model(th.as_tensor(obs, device=self.device), actions)
+            truth = targets.transform(rewards)
+        self._fit_window.append((predicted.cpu().numpy(), truth.cpu().numpy()))
+
+    def fit_quality(self) -> dict[str, float]:
+        """Per objective, R^2 and Spearman correlation of the reward model's predictions with the fitted
+        targets of held-back transitions (each scored before any gradient step saw it), over the last
+        ``FIT_WINDOW`` of them: ``rlap/fit_r2_obj{j}``, ``rlap/fit_spearman_obj{j}``."""
+        if len(self._fit_window) < 20:
+            return {}
+        predicted = np.concatenate([p for p, _ in self._fit_window])
+        truth = np.concatenate([t for _, t in self._fit_window])
+        stats: dict[str, float] = {}
+        for j in range(truth.shape[1]):
+            residual = float(((truth[:, j] - predicted[:, j]) ** 2).sum())
+            total = float(((truth[:, j] - truth[:, j].mean()) ** 2).sum())
+            stats[f"rlap/fit_r2_obj{j}"] = 1.0 - residual / total if total > 0 else float("nan")
+            stats[f"rlap/fit_spearman_obj{j}"] = _spearman(predicted[:, j], truth[:, j])
+        return stats
+
+    def _warn_unfitted(self, fit: dict[str, float], objectives: list[int], fix: str) -> None:
+        """Warn once per objective in ``objectives`` (those the planner optimises) whose held-back R^2 in ``fit``
+        (:meth:`fit_quality`) is below ``UNFITTED_R2`` once the window holds ``UNFITTED_ROWS`` rows.
+
+        :param fix: how to take the objective out of the planner's search (the variant's argument)
+        """
+        rows = sum(len(predicted) for predicted, _ in self._fit_window)
+        if rows < UNFITTED_ROWS:
+            return
+        for j in objectives:
+            r2 = fit.get(f"rlap/fit_r2_obj{j}", float("nan"))
+            if r2 < UNFITTED_R2 and j not in self.unfitted_warned:
+                self.unfitted_warned.add(j)
+                warnings.warn(
+                    f"RLAP's reward model has not fitted objective {j}, which the planner optimises: its held-back "
+                    f"fit R^2 is {r2:.3g} over the last {rows} transitions (rlap/fit_r2_obj{j}; below "
+                    f"{UNFITTED_R2:g}), so the planner searches noise for it. Fix: {fix}, or check its reward (does "
+                    f"the action change it? is it info[{self.reward_key!r}][{j}]?) and its reward_transform ('auto' "
+                    "or 'standardize' where rewards can be <= 0). Warned once.",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+
+    def _train_reward_model(self, data: VectorRewardReplayBufferSamples) -> float:
+        """One regression step of the reward model on the (transformed) reward vectors of ``data``.
+
+        Rows whose reward vector is NaN or inf are left out (counted, warned once) rather than fitted.
+        """
+        targets_of = self.targets()
+        targets = targets_of.transform(data.vector_rewards)
+        observations, actions = data.observations, data.actions
+        if not th.isfinite(targets).all():
+            finite = th.isfinite(targets).all(dim=1)
+            n_bad = int((~finite).sum())
+            if self.nonfinite_reward_rows == 0:
+                warnings.warn(
+                    f"NaN or inf in info[{self.reward_key!r}]: those transitions are left out of the reward model's "
+                    "fit (counted in rlap/nonfinite_reward_rows; warned once)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+            self.nonfinite_reward_rows += n_bad
+            if n_bad == len(finite):
+                return float("nan")
+            targets, observations, actions = targets[finite], observations[finite], actions[finite]
+        loss = targets_of.loss(self.reward_model(observations, actions), targets)
+        value = checked("reward-model loss", loss)
+        self.reward_model.optimizer.zero_grad()
+        loss.backward()
+        self.reward_model.optimizer.step()
+        return value
+
+    def _count_blind(self, obs: th.Tensor) -> None:
+        """Count, per objective, the states at which the model's predictions for uniform probe actions spread
+        less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer; warn once per objective."""
+        targets = self.targets()
+        k, n_probe = len(obs), len(self._probe_actions)
+        values = self.reward_model(obs.repeat_interleave(n_probe, dim=0), self._probe_actions.repeat(k, 1))
+        spread = targets.spread_space(values).reshape(k, n_probe, -1).std(dim=1)
+        reference = targets.target_spread().to(spread.dtype)
+        blind = ((spread < BLIND_FRACTION * reference) & (reference > 0)).sum(dim=0).cpu().numpy()
+        self._blind_counts += blind
+        for j in np.flatnonzero(blind):
+            if j not in self.blind_warned:
+                self.blind_warned.add(int(j))
+                warnings.warn(
+                    f"RLAP's reward model is blind to objective {j}: at a planned state its predictions for "
+                    f"{n_probe} uniform actions spread less than {BLIND_FRACTION:g} of the objective's spread in the "
+                    "replay buffer, so the planner cannot rank actions by it. Likely causes: a reward_transform "
+                    "that cannot represent the objective (e.g. 'log' on rewards <= 0; try 'auto' or "
+                    "'standardize'), an objective the action does not change, or a model not yet trained. "
+                    f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once.",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
+
+    def _reward_fit_stats(self, planned_steps: int) -> dict[str, float]:
+        """The learner's ``rlap/*`` scalars of a log window with ``planned_steps`` planned steps."""
+        stats: dict[str, float] = {"rlap/nonfinite_reward_rows": self.nonfinite_reward_rows}
+        if planned_steps:
+            for j, count in enumerate(self._blind_counts):
+                stats[f"rlap/blind_fraction_obj{j}"] = float(count) / planned_steps
+        return stats
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman's rank correlation, NaN where either side is constant (scipy's, without its warning there)."""
+    if np.ptp(a) == 0 or np.ptp(b) == 0:
+        return float("nan")
+    return float(spearmanr(a, b).statistic)
