@@ -7,7 +7,7 @@ import pytest
 import torch as th
 
 from sb3_rlap import RLAP_MOP, RLAP_MOP_TD3
-from sb3_rlap.rlap.rlap import PLANNING_PRESETS
+from sb3_rlap.rlap.decision import PLANNING_PRESETS
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 
