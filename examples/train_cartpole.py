@@ -1,8 +1,9 @@
 """Train RLAP-MOP on the multi-objective cart-pole with the paper's settings, then print ER/SR.
 
-The run logs to TensorBoard (``tensorboard --logdir runs/tensorboard``: SB3's scalars and the
-``rlap/*`` ones: planned fraction, planner time, Pareto-set size, lambda, MSD and reward-model
-losses), shows a progress bar, saves the model, and evaluates the deterministic policy on the 20
+The run logs to TensorBoard (``tensorboard --logdir runs/tensorboard``; the run is named as ``learn()``
+names it, ``RLAP_MOP_1`` for RLAP-MOP: SB3's scalars, ``rollout/failures`` and the ``rlap/*`` ones:
+planned fraction, planner time, Pareto-set size, lambda, MSD and reward-model losses), shows a progress bar,
+counts the training episodes that failed, saves the model, and evaluates the deterministic policy on the 20
 seeded start states of the benchmark (SPEC section 2): ER is the discounted return (gamma 0.99),
 SR the share of episodes that last 200 steps.
 
@@ -21,6 +22,7 @@ import gymnasium as gym
 import torch as th
 
 import sb3_rlap
+from sb3_rlap import TrainingFailuresCallback
 from sb3_rlap.experiments.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
 from sb3_rlap.experiments.hyperparams import algorithms, load_hyperparams, model_kwargs
 
@@ -47,7 +49,8 @@ def main() -> None:
     )
     timesteps = args.timesteps or int(extra["n_timesteps"])
     print(f"sb3_rlap {sb3_rlap.__version__}: training {args.algo} on {args.env}, {timesteps} steps, seed {args.seed}")
-    model.learn(timesteps, progress_bar=True, tb_log_name=args.algo)
+    failures = TrainingFailuresCallback()
+    model.learn(timesteps, callback=failures, progress_bar=True)
     path = os.path.join(args.out, f"{args.algo}_cartpole_seed{args.seed}.zip")
     model.save(path)
 
@@ -57,6 +60,7 @@ def main() -> None:
     best = max_discounted_return(envs[0])
     print(f"saved {path}; TensorBoard: tensorboard --logdir {os.path.join(args.out, 'tensorboard')}")
     print(f"planned steps during training: {getattr(model, 'total_planned_steps', 0)} of {model.num_timesteps}")
+    print(f"training episodes ended by a bound: {failures.failures} of {failures.episodes}")
     print(f"ER = {metrics['ER']:.1f} ({metrics['ER'] / best:.0%} of the maximum {best:.1f})")
     print(f"SR = {metrics['SR']:.2f} ({args.eval_episodes} seeded episodes, mean length {metrics['length']:.0f})")
 
