@@ -18,7 +18,7 @@ class TrainingFailuresCallback(BaseCallback):
     are totals since the callback was made (one instance passed to several ``learn()`` calls keeps counting);
     ``failures_per_1000_steps`` divides by the environment steps it has seen, summed over the envs.
 
-    :param verbose: SB3's verbosity (unused beyond ``BaseCallback``'s)
+    :param verbose: SB3's verbosity
     """
 
     def __init__(self, verbose: int = 0) -> None:
