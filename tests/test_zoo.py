@@ -20,10 +20,12 @@ import pytest
 import yaml
 from filelock import FileLock
 
-from sb3_rlap import RLAP_MOP, RLAP_SOP, DDPGBaseline
+from sb3_rlap import RLAP_MOP, DDPGBaseline
 from sb3_rlap.experiments.benchmark.settings import accepted_keys
 from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, algorithms, benchmark_algorithms
-from sb3_rlap.experiments.zoo import SAMPLERS, convert_rlap_params, default_config_file, register_with_rl_zoo3
+from sb3_rlap.experiments.registry import REGISTRY, zoo_algorithms
+from sb3_rlap.experiments.samplers import convert_rlap_params
+from sb3_rlap.experiments.zoo import default_config_file, register_with_rl_zoo3, with_default_config
 from sb3_rlap.rlap import RLAP
 
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
@@ -83,7 +85,7 @@ def _run(module: str, args: list[str], cwd: Path) -> str:
     return _run_all({"run": (_command(module, args), cwd)})["run"]
 
 
-ALGOS = ("rlap_mop", "rlap_sop", "ddpg", "rlap_mop_td3", "rlap_mop_sac")
+ALGOS = tuple(zoo_algorithms())  # every algorithm the registry gives rl-zoo3
 PAPER_ALGOS = ("rlap_mop", "rlap_sop", "ddpg")  # with the paper's two learning rates in their YAML
 
 
@@ -152,38 +154,38 @@ def test_enjoy_runs_the_trained_model(trained: dict, algo: str) -> None:
 
 @pytest.mark.slow
 def test_enjoy_with_planning_runs_in_process(trained: dict) -> None:
+    import rl_zoo3
+
     from sb3_rlap.experiments.cli import main
 
     folder, _ = trained["rlap_mop"]
     original = RLAP.predict
     args = ["--algo", "rlap_mop", "--env", CARTPOLE, "-f", str(folder / "logs"), "--no-render", "-n", "100"]
     assert main(["enjoy", "--plan", *args, "--verbose", "0"]) == 0
-    assert RLAP.predict is original  # the planning patch is undone
+    assert RLAP.predict is original and rl_zoo3.ALGOS["rlap_mop"] is RLAP_MOP  # nothing left patched
+    assert main(["enjoy", "--plan", *args[:1], "ddpg", *args[2:]]) == 2  # --plan needs a planner
 
 
-def test_planning_at_inference_makes_predict_plan() -> None:
-    from sb3_rlap.experiments.cli import _planning_at_inference
+def test_planning_class_plans_only_its_models() -> None:
+    from sb3_rlap.experiments.cli import planning_class
 
-    model = RLAP_MOP(
-        "MlpPolicy",
-        CARTPOLE,
-        population_size=8,
-        n_generations=2,
-        buffer_size=100,
-        policy_kwargs=dict(net_arch=[8]),
-        seed=0,
+    kwargs = dict(population_size=8, n_generations=2, buffer_size=100, policy_kwargs=dict(net_arch=[8]), seed=0)
+    planning, plain = (
+        planning_class(RLAP_MOP)("MlpPolicy", CARTPOLE, **kwargs),
+        RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs),
     )
+    assert isinstance(planning, RLAP_MOP) and planning_class(RLAP_MOP) is type(planning)  # one class per algorithm
     calls = []
-    plan = model.planner.plan
-    model.planner.plan = lambda *args, **kwargs: calls.append(1) or plan(*args, **kwargs)  # a spy: still plans
+    for model in (planning, plain):
+        plan = model.planner.plan
+        model.planner.plan = lambda *args, plan=plan, **kwargs: calls.append(1) or plan(*args, **kwargs)  # a spy
     danger = np.array([[0.29, 0.0, 0.0, 0.0]], dtype=np.float32)  # |theta| > 0.8 * 0.3
-    model.predict(danger, deterministic=True)
+    plain.predict(danger, deterministic=True)
     assert calls == []
-    with _planning_at_inference():
-        model.predict(danger, deterministic=True)
+    planning.predict(danger, deterministic=True)
     assert calls == [1]
-    model.predict(danger, deterministic=True)
-    assert calls == [1]  # undone on exit
+    planning.predict(danger, deterministic=True, plan=False)
+    assert calls == [1]
 
 
 # ------------------------------------------------------------------------------------- TensorBoard
@@ -228,7 +230,7 @@ def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     for _ in range(3):
         trial = study.ask()
-        sampled = SAMPLERS[algo](trial, 1, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
+        sampled = REGISTRY[algo].sampler(trial, 1, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
         # The converter (used by --trial-id) maps the raw trial.params to the same arguments.
         converted = convert_rlap_params(trial.params)
         assert {k: v for k, v in converted.items() if k not in ("noise_type", "noise_std")} == {
@@ -253,25 +255,40 @@ def test_registration_reaches_every_rl_zoo3_module() -> None:
     import rl_zoo3.train
 
     for module in (rl_zoo3, rl_zoo3.train, rl_zoo3.exp_manager):
-        assert module.ALGOS["rlap_mop"] is RLAP_MOP
-        assert module.ALGOS["rlap_sop"] is RLAP_SOP
         assert module.ALGOS["ddpg"] is DDPGBaseline
-    for name in ("rlap_mop", "rlap_sop", "ddpg"):
-        assert rl_zoo3.exp_manager.HYPERPARAMS_SAMPLER[name] is SAMPLERS[name]
+        for name, entry in zoo_algorithms().items():
+            assert module.ALGOS[name] is entry.cls
+    for name, entry in zoo_algorithms().items():
+        assert rl_zoo3.exp_manager.HYPERPARAMS_SAMPLER[name] is entry.sampler
         assert rl_zoo3.exp_manager.HYPERPARAMS_CONVERTER[name] is convert_rlap_params
     assert CARTPOLE in gym.registry
+    # rl-zoo3's own classes are left as they are: the hyperparameter files go in as arguments.
+    assert rl_zoo3.exp_manager.ExperimentManager.__init__.__module__ == "rl_zoo3.exp_manager"
 
 
 def test_default_config_files() -> None:
-    register_with_rl_zoo3()
     assert default_config_file("rlap_mop", CARTPOLE) == os.path.join(HYPERPARAMS_DIR, "rlap_mop.yml")
     assert default_config_file("ddpg", CARTPOLE) == os.path.join(HYPERPARAMS_DIR, "ddpg.yml")
+    assert default_config_file("td3", CARTPOLE) == os.path.join(HYPERPARAMS_DIR, "td3.yml")
     # Our ddpg.yml has no Pendulum entry, rl-zoo3's has: plain DDPG envs keep their tuned settings.
     pendulum = default_config_file("ddpg", "Pendulum-v1")
     assert pendulum is not None and "rl_zoo3" in pendulum
     # Unknown MO env: our file, whose 'default' entry applies.
     assert default_config_file("rlap_sop", "mo-hopper-v5") == os.path.join(HYPERPARAMS_DIR, "rlap_sop.yml")
     assert default_config_file("ppo", CARTPOLE) is None
+    # sb3-rlap train passes the file as rl-zoo3's --conf-file, unless one is given.
+    ours = os.path.join(HYPERPARAMS_DIR, "rlap_sop_td3.yml")
+    assert with_default_config(["--algo", "rlap_sop_td3", "--env", CARTPOLE]) == [
+        *["--algo", "rlap_sop_td3", "--env", CARTPOLE],
+        *["--conf-file", ours],
+    ]
+    assert with_default_config(["--algo", "rlap_mop", "-conf", "mine.yml"]) == [
+        "--algo",
+        "rlap_mop",
+        "-conf",
+        "mine.yml",
+    ]
+    assert with_default_config(["--env", CARTPOLE]) == ["--env", CARTPOLE]  # rl-zoo3's default algo, ppo
 
 
 def test_cli_dispatch(capsys: pytest.CaptureFixture) -> None:

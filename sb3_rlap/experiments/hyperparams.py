@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 import torch as th
 import yaml
-from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
@@ -21,25 +20,16 @@ HYPERPARAMS_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "hype
 
 def algorithms() -> dict[str, type[BaseAlgorithm]]:
     """The algorithms of this package by their rl-zoo3 names (``ddpg`` is the paper's baseline)."""
-    from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3, RLAP_SOP, DDPGBaseline
+    from sb3_rlap.experiments.registry import zoo_algorithms
 
-    return {
-        "rlap_mop": RLAP_MOP,
-        "rlap_sop": RLAP_SOP,
-        "rlap_mop_td3": RLAP_MOP_TD3,
-        "rlap_mop_sac": RLAP_MOP_SAC,
-        "ddpg": DDPGBaseline,
-    }
-
-
-def baseline_algorithms() -> dict[str, type[BaseAlgorithm]]:
-    """SB3's own algorithms that the benchmark compares the TD3 and SAC variants with."""
-    return {"td3": TD3, "sac": SAC}
+    return {name: entry.cls for name, entry in zoo_algorithms().items()}
 
 
 def benchmark_algorithms() -> dict[str, type[BaseAlgorithm]]:
     """Everything the benchmark can train: this package's algorithms and SB3's TD3 and SAC."""
-    return {**algorithms(), **baseline_algorithms()}
+    from sb3_rlap.experiments.registry import REGISTRY
+
+    return {name: entry.cls for name, entry in REGISTRY.items()}
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[str, Any]:

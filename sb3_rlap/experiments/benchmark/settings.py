@@ -5,7 +5,7 @@ paper's settings), then ``--set KEY=VALUE``, then ``--critic-lr`` / ``--actor-lr
 
 A ``--hyperparams FILE`` comes in one of two forms:
 
-- *per algorithm*: its top-level keys include algorithm names (``ddpg``, ``rlap_sop``, ``rlap_mop``),
+- *per algorithm*: its top-level keys include algorithm names (``ddpg``, ``rlap_sop``, ``rlap_mop``, ...),
   each holding entries in the package's format (env id or ``default`` -> hyperparameters); an
   algorithm the file does not name keeps the package's file;
 - *shared*: the package's format itself (env id or ``default`` -> hyperparameters), used for every
@@ -20,28 +20,21 @@ and a key that no selected algorithm accepts is an error rather than a silent no
 from __future__ import annotations
 
 import inspect
-import os
 from functools import cache
 from typing import Any
 
 import yaml
 
-from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, benchmark_algorithms
+from sb3_rlap.experiments.hyperparams import benchmark_algorithms
+from sb3_rlap.experiments.registry import REGISTRY
 
-ALGO_ORDER = ("ddpg", "rlap_sop", "rlap_mop", "td3", "rlap_mop_td3", "sac", "rlap_mop_sac")
+# The registry's algorithms in its order (that of the tables and figures), their labels and t-test pairs.
+ALGO_ORDER = tuple(REGISTRY)
 PAPER_ALGOS = ("ddpg", "rlap_sop", "rlap_mop")
-ALGO_LABELS = {
-    "ddpg": "DDPG",
-    "rlap_sop": "RLAP-SOP",
-    "rlap_mop": "RLAP-MOP",
-    "td3": "TD3",
-    "rlap_mop_td3": "RLAP-MOP (TD3)",
-    "sac": "SAC",
-    "rlap_mop_sac": "RLAP-MOP (SAC)",
-}
+ALGO_LABELS = {name: entry.label for name, entry in REGISTRY.items()}
 REFERENCE_ALGO = "rlap_mop"  # the paper's t-tests compare every method with RLAP-MOP
-# ... and each SB3 base with RLAP-MOP on that base.
-REFERENCE_OF = {"ddpg": "rlap_mop", "rlap_sop": "rlap_mop", "td3": "rlap_mop_td3", "sac": "rlap_mop_sac"}
+# ... and each SB3 base (and its RLAP-SOP) with RLAP-MOP on that base.
+REFERENCE_OF = {name: entry.reference for name, entry in REGISTRY.items() if entry.reference is not None}
 
 # rl-zoo3 keys that ``model_kwargs`` turns into arguments (or that the runner reads): every algorithm takes them.
 ZOO_KEYS = frozenset({"n_timesteps", "policy", "env_wrapper", "n_envs", "noise_type", "noise_std", "policy_kwargs"})
@@ -114,7 +107,7 @@ def base_hyperparams(algo: str, env_id: str, path: str | None) -> tuple[dict[str
         or ``None`` for the package's YAML
     :return: ``(hyperparameters, source)``, source like ``"path"`` or ``"path[rlap_mop]"``
     """
-    package_file = os.path.join(HYPERPARAMS_DIR, f"{algo}.yml")
+    package_file = REGISTRY[algo].hyperparams_file
     if path is None:
         with open(package_file) as file:
             return _entry(yaml.safe_load(file), env_id, package_file), package_file

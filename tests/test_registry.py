@@ -1,0 +1,75 @@
+"""The one registry of algorithms, read by rl-zoo3's registration, the benchmark and its report; and the
+variant it was demonstrated with, RLAP-SOP on TD3 (its folder plus one registry entry)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import TD3
+
+from sb3_rlap import RLAP_SOP_TD3
+from sb3_rlap.experiments.benchmark.cli import build_parser
+from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_OF, accepted_keys
+from sb3_rlap.experiments.hyperparams import algorithms, benchmark_algorithms
+from sb3_rlap.experiments.registry import REGISTRY, zoo_algorithms
+from sb3_rlap.rlap import RLAP, SingleObjectivePlanning
+from tests.conftest import CARTPOLE, tiny_kwargs
+
+
+def test_every_entry_is_complete_and_consistent() -> None:
+    assert len({entry.label for entry in REGISTRY.values()}) == len(REGISTRY)
+    assert len({entry.color for entry in REGISTRY.values()}) == len(REGISTRY)
+    for name, entry in REGISTRY.items():
+        assert entry.name == name and os.path.isfile(entry.hyperparams_file)
+        # Each algorithm is compared with RLAP-MOP on its own base, which is compared with nothing.
+        if entry.reference is None:
+            assert name.startswith("rlap_mop")
+        else:
+            reference = REGISTRY[entry.reference]
+            assert reference.reference is None and issubclass(reference.cls, RLAP)
+        # Registered with rl-zoo3 exactly when it is this package's (SB3's TD3 and SAC are rl-zoo3's already).
+        assert (entry.sampler is not None) == entry.cls.__module__.startswith("sb3_rlap")
+
+
+def test_the_benchmark_the_report_and_rl_zoo3_read_the_registry() -> None:
+    assert tuple(REGISTRY) == ALGO_ORDER and set(benchmark_algorithms()) == set(REGISTRY)
+    assert {name: entry.label for name, entry in REGISTRY.items()} == ALGO_LABELS
+    assert {name: e.reference for name, e in REGISTRY.items() if e.reference} == REFERENCE_OF
+    assert algorithms() == {name: entry.cls for name, entry in zoo_algorithms().items()}
+    choices = next(action for action in build_parser()._actions if action.dest == "algos").choices
+    assert list(choices) == list(REGISTRY)
+
+
+def test_rlap_sop_on_td3_is_one_entry() -> None:
+    entry = REGISTRY["rlap_sop_td3"]
+    assert entry.cls is RLAP_SOP_TD3 and entry.reference == "rlap_mop_td3" and entry.label == "RLAP-SOP (TD3)"
+    assert issubclass(RLAP_SOP_TD3, SingleObjectivePlanning) and issubclass(RLAP_SOP_TD3, TD3)
+    assert {"population_size", "objective_weights", "policy_delay"} <= accepted_keys("rlap_sop_td3")
+    assert "n_candidates" not in accepted_keys("rlap_sop_td3")  # RLAP-MOP's, not SOP's
+
+
+def test_rlap_sop_on_td3_learns_plans_and_round_trips(tmp_path) -> None:
+    model = RLAP_SOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend="torch"))
+    model.learn(300)
+    assert model.total_planned_steps > 0 and len(model.planned_pairs) > 0
+    assert model.logger.name_to_value.get("rlap/msd_loss", 0.0) > 0  # the imitation term took part
+    assert len(model.critic.q_networks) == 2 and model.policy_delay == 2  # TD3's twin critics and delay
+    model.save(tmp_path / "model.zip")
+    loaded = RLAP_SOP_TD3.load(tmp_path / "model.zip", device="cpu")
+    obs = np.array([[0.1, 0.0, 0.05, 0.0]], dtype=np.float32)
+    assert type(loaded) is RLAP_SOP_TD3 and loaded.current_msd_coef == model.current_msd_coef
+    assert np.array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    assert all(th.equal(a, b) for a, b in zip(loaded.policy.parameters(), model.policy.parameters(), strict=True))
+
+
+def test_the_variant_is_in_the_command_lines(capsys: pytest.CaptureFixture) -> None:
+    from sb3_rlap.experiments.cli import main
+
+    assert main(["--help"]) == 0
+    assert "rlap_sop_td3" in capsys.readouterr().out  # sb3-rlap's help lists the registry's rl-zoo3 algorithms
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--help"])
+    assert "rlap_sop_td3" in capsys.readouterr().out  # and the benchmark's --algos
