@@ -1,5 +1,6 @@
-"""The benchmark command: statistics, table marks, hyperparameter resolution, evaluation, resume,
-crash isolation and a tiny end-to-end run (kept cheap: a few hundred steps, a tiny planner)."""
+"""The benchmark command: statistics (Welch, rliable), table marks, hyperparameter resolution, evaluation,
+the code digest, resume, crash isolation and a tiny end-to-end run (kept cheap: a few hundred steps, a
+tiny planner)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import csv
 import json
 import math
 import os
+import shutil
 
 import gymnasium as gym
 import numpy as np
@@ -18,12 +20,14 @@ from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.benchmark import main
 from sb3_rlap.experiments.benchmark.evaluation import evaluate, max_discounted_return
 from sb3_rlap.experiments.benchmark.report import build_summary, render_table
-from sb3_rlap.experiments.benchmark.runner import code_digest
+from sb3_rlap.experiments.benchmark.robust_stats import aggregate, benchmark_statistics, verdict
+from sb3_rlap.experiments.benchmark.runner import PACKAGE_DIR, code_digest, library_versions
 from sb3_rlap.experiments.benchmark.settings import parse_set, resolve_hyperparams
 from sb3_rlap.experiments.benchmark.stats import cohens_d, compare, mark, mean_std, welch
 
 ENV = "sb3_rlap/MOCartPole-v0"
 CHEAP_PLANNER = ["--set", "n_generations=3", "--set", "population_size=8"]
+REPS = 100  # bootstrap resamples: enough to test the statistics, cheap
 
 
 # ------------------------------------------------------------------------------------------ statistics
@@ -58,6 +62,49 @@ def test_cohens_d_is_the_difference_over_the_pooled_std() -> None:
     assert cohens_d([1.0, 1.0], [1.0, 1.0]) == 0.0 and math.isnan(cohens_d([1.0], [2.0, 3.0]))
 
 
+def test_rliable_statistics_are_seeded_and_match_their_definitions() -> None:
+    rng = np.random.default_rng(0)
+    finals = {
+        "ddpg": {"ER": list(rng.normal(40, 5, 12)), "SR": list(rng.uniform(0, 0.5, 12))},
+        "rlap_mop": {"ER": list(rng.normal(100, 5, 10)), "SR": [*rng.uniform(0.5, 1, 9), None]},
+    }
+    result = benchmark_statistics(finals, {"ddpg": "rlap_mop"}, max_er=200.0, reps=REPS)
+    assert result == benchmark_statistics(finals, {"ddpg": "rlap_mop"}, max_er=200.0, reps=REPS)  # seeded
+    state = np.random.get_state()[1].copy()
+    benchmark_statistics(finals, {"ddpg": "rlap_mop"}, max_er=200.0, reps=REPS)
+    assert (np.random.get_state()[1] == state).all()  # NumPy's global generator is left as it was
+    # The IQM is the 25 % trimmed mean; a run without SR drops out of the pair (9 runs for RLAP-MOP).
+    er = result["iqm"]["ddpg"]["ER"]
+    assert er["iqm"] == pytest.approx(scipy_stats.trim_mean(finals["ddpg"]["ER"], 0.25))
+    assert er["ci"][0] < er["iqm"] < er["ci"][1]
+    assert result["iqm"]["ddpg"]["ER_fraction"]["iqm"] == pytest.approx(er["iqm"] / 200)
+    assert result["iqm"]["rlap_mop"]["ER"]["iqm"] == pytest.approx(
+        scipy_stats.trim_mean(finals["rlap_mop"]["ER"][:9], 0.25)
+    )
+    # Separated samples: RLAP-MOP beats DDPG on every pair of seeds.
+    improvement = result["probability_of_improvement"]["ddpg"]
+    assert improvement["vs"] == "rlap_mop" and improvement["ER"]["p"] == 1.0 and improvement["ER"]["verdict"] == "+"
+    profile = result["performance_profile"]
+    assert profile["taus"][0] == 0.0 and profile["taus"][-1] == 1.0
+    assert profile["profiles"]["ddpg"]["fraction"][0] == 1.0 and profile["profiles"]["ddpg"]["fraction"][-1] == 0.0
+    assert (verdict([0.4, 0.6]), verdict([0.51, 0.7]), verdict([0.1, 0.49])) == ("=", "+", "-")
+
+
+def test_rliable_aggregate_takes_benchmarks_with_different_seed_counts() -> None:
+    rng = np.random.default_rng(1)
+    settings = {
+        "a": {"ddpg": rng.uniform(0.0, 0.2, 30), "rlap_mop": rng.uniform(0.3, 0.5, 30)},
+        "b": {"ddpg": rng.uniform(0.0, 0.2, 10), "rlap_mop": rng.uniform(0.0, 0.2, 10), "td3": rng.uniform(size=10)},
+    }
+    result = aggregate(settings, {"ddpg": "rlap_mop", "td3": "rlap_mop_td3"}, reps=REPS)
+    assert set(result["iqm"]) == {"ddpg", "rlap_mop"}  # td3 is not in every benchmark
+    pooled = np.concatenate([settings["a"]["ddpg"], settings["b"]["ddpg"]])
+    assert result["iqm"]["ddpg"]["iqm"] == pytest.approx(scipy_stats.trim_mean(pooled, 0.25))
+    # The mean over benchmarks: 1 on "a", about one half on "b".
+    improvement = result["probability_of_improvement"]["ddpg"]
+    assert 0.6 < improvement["p"] < 0.9 and improvement["ci"][0] <= improvement["p"] <= improvement["ci"][1]
+
+
 def test_mean_std_is_the_papers_sample_std() -> None:
     mean, std = mean_std([1.0, 1.0, 1.0, 1.0, 0.9])  # the paper's SR 0.98 (0.045)
     assert (mean, std) == (pytest.approx(0.98), pytest.approx(0.0447, abs=1e-4))
@@ -86,14 +133,21 @@ def test_table_marks_against_rlap_mop() -> None:
     sr = {"ddpg": [0.5, 0.6, 0.4, 0.5], "rlap_sop": [0.5, 0.55, 0.45, 0.5], "rlap_mop": [0.5, 0.6, 0.5, 0.4]}
     records = {f"{a}_seed{s}": _record(a, s, er[a][s], sr[a][s]) for a in er for s in range(4)}
     settings = {"env_id": ENV, "timesteps": 100, "seeds": [0, 1, 2, 3], "eval_episodes": 20, "max_er": 200.0}
-    summary = build_summary(records, ["ddpg", "rlap_sop", "rlap_mop"], [0, 1, 2, 3], settings)
+    summary = build_summary(
+        records, ["ddpg", "rlap_sop", "rlap_mop"], [0, 1, 2, 3], {**settings, "bootstrap_reps": REPS}
+    )
     assert summary["comparisons"]["ER"]["ddpg"]["mark"] == "+"
     assert summary["comparisons"]["ER"]["rlap_sop"]["mark"] == "-"
     assert summary["comparisons"]["SR"]["ddpg"]["mark"] == "="
-    rows = {line.split("|")[1].strip(): line for line in render_table(summary).splitlines() if line.startswith("| ")}
+    welch, robust = render_table(summary).split("## rliable")
+    rows = {line.split("|")[1].strip(): line for line in welch.splitlines() if line.startswith("| ")}
     assert "41.5 (1.29) +" in rows["DDPG"] and "0.5 (0.0816) =" in rows["DDPG"]
     assert "151 (0.816) -" in rows["RLAP-SOP"]
     assert "100 (0.816) |" in rows["RLAP-MOP"] and "0.5 (0.00408)" in rows["RLAP-MOP"]  # ER / max, no mark
+    # rliable's table: DDPG's four ERs all below RLAP-MOP's, RLAP-SOP's all above.
+    robust = {line.split("|")[1].strip(): line for line in robust.splitlines() if line.startswith("| ")}
+    assert "| 41.5 [" in robust["DDPG"] and "| 1 [1, 1] + |" in robust["DDPG"]
+    assert "| 0 [0, 0] - |" in robust["RLAP-SOP"]
 
 
 # ------------------------------------------------------------------------------------- hyperparameters
@@ -140,11 +194,31 @@ def test_max_er_and_evaluation_leave_training_alone() -> None:
     assert bare["return"] == pytest.approx(bare["return_obj0"] + bare["return_obj1"])
 
 
+# --------------------------------------------------------------------------------------- code digest
+def test_the_digest_covers_the_whole_package(tmp_path) -> None:
+    assert os.path.samefile(PACKAGE_DIR, os.path.dirname(sb3_rlap.__file__))
+    copy = tmp_path / "sb3_rlap"
+    shutil.copytree(PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    digest = code_digest(str(copy))
+    assert digest == code_digest(PACKAGE_DIR)
+    (copy / "rlap" / "rlap.py").write_text((copy / "rlap" / "rlap.py").read_text() + "\n# an edit\n")
+    edited = code_digest(str(copy))
+    assert edited != digest  # the algorithm code, not only the harness
+    with open(copy / "hyperparams" / "rlap_mop.yml", "a") as file:
+        file.write("\n")
+    after_yaml = code_digest(str(copy))
+    assert after_yaml not in (digest, edited)  # and the hyperparameter files
+    (copy / "notes.txt").write_text("not code")
+    (copy / "rlap" / "cache.pyc").write_bytes(b"\0")
+    assert code_digest(str(copy)) == after_yaml
+    assert set(library_versions()) == {"torch", "stable-baselines3", "gymnasium", "pymoo", "numpy"}
+
+
 # ----------------------------------------------------------------------------------------- the command
 def test_crash_in_one_run_keeps_the_others_and_a_rerun_retries_it(tmp_path, capsys) -> None:
     out = tmp_path / "crash"
     argv = ["--env", ENV, "--algos", "ddpg", "rlap_mop", "--seeds", "1", "--timesteps", "100"]
-    argv += ["--eval-episodes", "2", "--jobs", "1", "--out", str(out), *CHEAP_PLANNER]
+    argv += ["--eval-episodes", "2", "--jobs", "1", "--bootstrap-reps", str(REPS), "--out", str(out), *CHEAP_PLANNER]
     assert main([*argv, "--set", "n_candidates=1000"]) == 1  # valid for DDPG (not its key), invalid for MOP
     assert "FAILED rlap_mop_seed0" in capsys.readouterr().err
     assert "n_candidates" in (out / "runs" / "rlap_mop_seed0.error.txt").read_text()
@@ -157,10 +231,25 @@ def test_crash_in_one_run_keeps_the_others_and_a_rerun_retries_it(tmp_path, caps
     assert (out / "runs" / "rlap_mop_seed0.json").exists() and not (out / "runs" / "rlap_mop_seed0.error.txt").exists()
 
 
+def test_a_run_killed_while_writing_is_rerun_on_resume(tmp_path) -> None:
+    out = tmp_path / "killed"
+    argv = ["--env", ENV, "--algos", "ddpg", "--seeds", "1", "--timesteps", "100", "--eval-freq", "100"]
+    argv += ["--eval-episodes", "2", "--jobs", "1", "--bootstrap-reps", str(REPS), "--out", str(out)]
+    assert main(argv) == 0
+    record = json.loads((out / "runs" / "ddpg_seed0.json").read_text())
+    # Killed between writing its record and renaming it: a partial temporary file and no .json.
+    (out / "runs" / "ddpg_seed0.json").unlink()
+    (out / "runs" / "ddpg_seed0.json.tmp4242").write_text('{"config": ')
+    assert main(argv) == 0
+    assert json.loads((out / "runs" / "ddpg_seed0.json").read_text())["curve"] == record["curve"]
+    assert not list((out / "runs").glob("*.tmp*"))
+
+
 def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     out = tmp_path / "bench"
     argv = ["--env", ENV, "--algos", "ddpg", "rlap_mop", "--seeds", "2", "--timesteps", "300", "--eval-freq", "150"]
-    argv += ["--eval-episodes", "3", "--jobs", "2", "--eval-plan", "--out", str(out), *CHEAP_PLANNER]
+    argv += ["--eval-episodes", "3", "--jobs", "2", "--eval-plan", "--bootstrap-reps", str(REPS), "--out", str(out)]
+    argv += CHEAP_PLANNER
     assert main(argv) == 0
 
     summary = json.loads((out / "summary.json").read_text())
@@ -179,6 +268,10 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert summary["comparisons"]["ER"]["ddpg"]["mark"] in "+=-"
     assert "d" in summary["comparisons"]["ER"]["ddpg"] and summary["comparisons"]["failures_per_1000_steps"]["ddpg"]
     assert summary["algorithms"]["rlap_mop"]["hyperparams"]["n_generations"] == 3
+    assert summary["settings"]["code"] == code_digest() and summary["settings"]["executor"] == "local"
+    robust = summary["rliable"]
+    assert robust["bootstrap"]["reps"] == REPS and set(robust["iqm"]) == {"ddpg", "rlap_mop"}
+    assert robust["probability_of_improvement"]["ddpg"]["ER"]["verdict"] in "+=-"
 
     with open(out / "curves.csv") as file:
         rows = list(csv.DictReader(file))
@@ -191,7 +284,9 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     ddpg_row = next(line for line in table.splitlines() if line.startswith("| DDPG"))
     assert ddpg_row.count(" = ") + ddpg_row.count(" + ") + ddpg_row.count(" - ") >= 2  # ER and SR marks
     assert "ER / max" in table and "ER (plan)" in table and "d (ER)" in table and "failures / 1000 steps" in table
-    assert (out / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / "curves.png").stat().st_size > 1000
+    assert "## rliable" in table and "P(RLAP-MOP > it), ER" in table
+    for figure in ("curves.png", "rliable.png"):
+        assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / figure).stat().st_size > 1000
     assert (out / "command.txt").read_text().strip() == summary["settings"]["command"]
 
     # A second invocation runs nothing; a different budget in the same folder is refused.
@@ -202,9 +297,21 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert {name: os.path.getmtime(out / "runs" / name) for name in os.listdir(out / "runs")} == mtimes
     assert main([*argv, "--timesteps", "400"]) == 2
 
-    # A run written by other code is reused, and the user is told which one and how to rerun it.
+    # A run written by other code is refused, naming it and the ways on; --accept-stale reuses it (and says so
+    # in summary.json), --rerun-stale runs it again.
     record = json.loads((out / "runs" / "ddpg_seed1.json").read_text())
-    assert record["code"] == code_digest()
+    assert record["code"] == code_digest() and record["versions"] == library_versions()
     (out / "runs" / "ddpg_seed1.json").write_text(json.dumps({**record, "code": "0123456789ab"}))
-    with pytest.warns(UserWarning, match=r"1 finished run\(s\) .* other sb3_rlap code .*: ddpg_seed1\. .*delete"):
-        assert main(argv) == 0
+    capsys.readouterr()
+    assert main(argv) == 2
+    error = capsys.readouterr().err
+    assert "1 finished run(s)" in error and "ddpg_seed1 (code 0123456789ab)" in error
+    assert "--rerun-stale" in error and "--accept-stale" in error
+    assert main([*argv, "--accept-stale"]) == 0
+    accepted = json.loads((out / "summary.json").read_text())["settings"]["accepted_stale_runs"]
+    assert accepted == {"ddpg_seed1": {"code": "0123456789ab", "versions": library_versions()}}
+    assert main([*argv, "--rerun-stale"]) == 0
+    rerun = json.loads((out / "runs" / "ddpg_seed1.json").read_text())
+    assert rerun["code"] == code_digest() and rerun["curve"] == record["curve"]  # seeded: the same run again
+    assert os.path.getmtime(out / "runs" / "ddpg_seed0.json") == mtimes["ddpg_seed0.json"]
+    assert json.loads((out / "summary.json").read_text())["settings"]["accepted_stale_runs"] == {}

@@ -10,8 +10,10 @@ import sys
 from typing import Any
 
 from sb3_rlap.experiments.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET, max_discounted_return
+from sb3_rlap.experiments.benchmark.executors import EXECUTORS, ExecutorOptions, make_executor
 from sb3_rlap.experiments.benchmark.report import render_table, write_report
-from sb3_rlap.experiments.benchmark.runner import RunSpec, load_finished, run_all
+from sb3_rlap.experiments.benchmark.robust_stats import BOOTSTRAP_REPS
+from sb3_rlap.experiments.benchmark.runner import RunSpec, StalePolicy, check_finished, provenance, run_all
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, PAPER_ALGOS, parse_set, resolve_hyperparams
 from sb3_rlap.experiments.hyperparams import benchmark_algorithms
 from sb3_rlap.rlap import RLAP
@@ -20,9 +22,12 @@ DESCRIPTION = """\
 Train each algorithm with each seed, evaluate the deterministic policy every --eval-freq steps on
 the same --eval-episodes start states (reset seeds 10000, 10001, ...), and write to --out:
 summary.json, curves.csv, table.md (mean (std), Welch t-test against RLAP-MOP: + = -),
-curves.png (median and inter-quartile band) and command.txt. Finished runs are kept in
-OUT/runs/ and skipped on a rerun; a failing run leaves OUT/runs/{algo}_seed{seed}.error.txt
-and the others go on.
+curves.png (median and inter-quartile band), rliable.md and rliable.png (interquartile means
+with stratified-bootstrap CIs, probability of improvement, performance profiles) and command.txt.
+Finished runs are kept in OUT/runs/ and skipped on a rerun (refused if another version of the
+code wrote them, unless --rerun-stale or --accept-stale); a failing run leaves
+OUT/runs/{algo}_seed{seed}.error.txt and the others go on. The runs go to worker processes here,
+to a Ray cluster or to SLURM (--executor; docs/scaling.md).
 """
 
 EPILOG = """\
@@ -37,6 +42,9 @@ examples:
   sb3-rlap benchmark --env sb3_rlap/MOCartPole-v0 --seeds 10 --out benchmarks/cartpole
   sb3-rlap benchmark --env sb3_rlap/MOCartPole-v0 --seeds 10 --critic-lr 2.5e-5 --out benchmarks/cartpole-clr
   sb3-rlap benchmark --env sb3_rlap/MOCartPole-v0 --algos rlap_mop --set reward_transform=none --out ablate/raw-r
+  sb3-rlap benchmark --env sb3_rlap/MOCartPole-v1 --seeds 30 --executor ray --ray-address auto --out /shared/cp
+  sb3-rlap benchmark --env sb3_rlap/MOCartPole-v1 --seeds 30 --executor slurm --slurm-partition cpu \
+      --slurm-time 30 --out /shared/cp
 """
 
 
@@ -88,7 +96,35 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=os.cpu_count() or 1,
         metavar="N",
-        help="worker processes (default: the CPU count; 1: no workers)",
+        help="--executor local: worker processes (default: the CPU count; 1: no workers); "
+        "--executor ray without a cluster: the CPUs of the Ray started here",
+    )
+    group = parser.add_argument_group("executors (pip install 'sb3_rlap[distributed]' for ray and slurm)")
+    group.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="local: worker processes here (default); ray: one Ray task per run; slurm: one SLURM job per run "
+        "(submitit); submitit-local: submitit's jobs as processes here",
+    )
+    group.add_argument(
+        "--ray-address", metavar="ADDR", help="a running Ray cluster (default: RAY_ADDRESS, else a Ray started here)"
+    )
+    group.add_argument("--slurm-partition", metavar="NAME", help="SLURM partition (default: the cluster's)")
+    group.add_argument(
+        "--slurm-time", type=int, default=60, metavar="MIN", help="time limit per job, minutes (default 60)"
+    )
+    group.add_argument("--cpus-per-job", type=int, default=1, metavar="N", help="CPUs per job or Ray task (default 1)")
+    group.add_argument("--mem-gb", type=float, metavar="GB", help="memory per SLURM job (default: the cluster's)")
+    group.add_argument("--submitit-folder", metavar="DIR", help="submitit's job files and logs (default: OUT/submitit)")
+    stale = parser.add_mutually_exclusive_group()
+    stale.add_argument(
+        "--rerun-stale", action="store_true", help="rerun finished runs that another version of the code wrote"
+    )
+    stale.add_argument(
+        "--accept-stale",
+        action="store_true",
+        help="reuse finished runs that another version of the code wrote (listed in summary.json)",
     )
     parser.add_argument("--hyperparams", metavar="FILE", help="hyperparameter YAML (see below)")
     parser.add_argument("--critic-lr", type=float, metavar="LR", help="the critic's learning rate (learning_rate)")
@@ -101,6 +137,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         metavar="X",
         help="maximum possible ER for the 'ER / max' column (default: from the env)",
+    )
+    parser.add_argument(
+        "--bootstrap-reps",
+        type=int,
+        default=BOOTSTRAP_REPS,
+        metavar="N",
+        help=f"resamples of rliable's stratified bootstraps (default {BOOTSTRAP_REPS}; seeded)",
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (reused: finished runs are kept)")
     return parser
@@ -181,16 +224,34 @@ def main(argv: list[str] | None = None) -> int:
         for algo in algos
         for seed in seeds
     ]
+    stale: StalePolicy = "rerun" if args.rerun_stale else "accept" if args.accept_stale else "refuse"
     try:
-        for spec in specs:
-            load_finished(spec)  # refuse a folder of runs made with other settings before touching it
+        # Refuse a folder of runs made with other settings or (unless told) by other code before touching it.
+        check_finished(specs, stale)
     except ValueError as exc:
         print(f"sb3-rlap benchmark: error: {exc}", file=sys.stderr)
         return 2
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, "command.txt"), "w") as file:  # before the runs: a long benchmark shows its command
         file.write(command + "\n")
-    outcome = run_all(specs, max(args.jobs, 1))
+    options = ExecutorOptions(
+        jobs=max(args.jobs, 1),
+        ray_address=args.ray_address,
+        folder=args.submitit_folder or os.path.join(out_dir, "submitit"),
+        slurm_partition=args.slurm_partition,
+        time_min=args.slurm_time,
+        cpus_per_job=args.cpus_per_job,
+        mem_gb=args.mem_gb,
+    )
+    executor = make_executor(args.executor, options)
+    try:
+        outcome = run_all(specs, executor, stale=stale)
+    except BaseException:  # interrupted: leave the runs still going (a rerun collects what they write)
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+        raise
+    if executor is not None:
+        executor.shutdown()
 
     import sb3_rlap
 
@@ -206,13 +267,21 @@ def main(argv: list[str] | None = None) -> int:
         "audit_freq": args.audit_freq,
         "er_gamma": ER_GAMMA,
         "max_er": max_er,
+        "bootstrap_reps": args.bootstrap_reps,
         "jobs": args.jobs,
+        "executor": args.executor,
         "hyperparams": hyperparams,
         "hyperparams_sources": sources,
         "overrides": {"set": args.overrides, "critic_lr": args.critic_lr, "actor_lr": args.actor_lr},
         "command": command,
         "argv": sys.argv,
         "version": sb3_rlap.__version__,
+        **provenance(),
+        # Finished runs that other code wrote, reused on --accept-stale, and the code that wrote them.
+        "accepted_stale_runs": {
+            name: {key: outcome.records[name].get(key) for key in ("code", "versions")}
+            for name in (outcome.stale if stale == "accept" else [])
+        },
         "finished_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
     summary = write_report(out_dir, outcome.records, algos, seeds, settings, outcome.errors)

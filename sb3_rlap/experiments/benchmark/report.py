@@ -1,9 +1,10 @@
 """The benchmark's outputs, built from whatever runs finished.
 
 ``summary.json`` (per algorithm: per-seed final metrics and wall seconds, the settings, the
-command, the version, the t-tests), ``curves.csv`` (one row per evaluation), ``table.md`` (the
-paper's Tables 1-2 form), ``curves.png`` (the paper's Figs. 2 and 4: median and inter-quartile band
-over seeds, ER and SR panels) and ``command.txt``.
+command, the version, the t-tests, rliable's statistics), ``curves.csv`` (one row per evaluation),
+``table.md`` (the paper's Tables 1-2 form, then rliable's IQMs and probabilities of improvement),
+``curves.png`` (the paper's Figs. 2 and 4: median and inter-quartile band over seeds, ER and SR
+panels), ``rliable.png`` (IQMs with their CIs and the performance profile) and ``command.txt``.
 """
 
 from __future__ import annotations
@@ -20,23 +21,16 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sb3_rlap.experiments.benchmark.evaluation import BASE_METRICS, PLAN_SUFFIX
+from sb3_rlap.experiments.benchmark.robust_stats import BOOTSTRAP_REPS, NORMALISED, benchmark_statistics
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_ALGO, REFERENCE_OF
 from sb3_rlap.experiments.benchmark.stats import ALPHA, compare, mean_std
+from sb3_rlap.experiments.registry import REGISTRY
 
 TESTED_METRICS = ("ER", "SR")
 # Training-time safety (the paper's motivation): episodes ended by a bound, per 1000 training steps.
 FAILURES = "failures_per_1000_steps"
 LOWER_IS_BETTER = {FAILURES}
 TIMING_KEYS = ("wall_seconds", "train_seconds", "eval_seconds")
-COLORS = {
-    "ddpg": "tab:blue",
-    "rlap_sop": "tab:orange",
-    "rlap_mop": "tab:green",
-    "td3": "tab:purple",
-    "rlap_mop_td3": "tab:red",
-    "sac": "tab:brown",
-    "rlap_mop_sac": "tab:pink",
-}
 
 
 def _clean(value: Any) -> Any:
@@ -135,6 +129,12 @@ def build_summary(
                 "vs": REFERENCE_OF[algo],
             }
     summary["comparisons"] = comparisons
+    summary["rliable"] = benchmark_statistics(
+        {algo: entry["final"] for algo, entry in summary["algorithms"].items()},
+        {algo: REFERENCE_OF[algo] for algo in summary["algorithms"] if algo in REFERENCE_OF},
+        max_er,
+        reps=settings.get("bootstrap_reps", BOOTSTRAP_REPS),
+    )
     return _clean(summary)
 
 
@@ -143,7 +143,7 @@ def _fmt(value: Any, spec: str = ".3g") -> str:
     return "—" if math.isnan(value) else format(value, spec)
 
 
-def _mean_std_cell(entry: dict[str, Any], key: str) -> str:
+def mean_std_cell(entry: dict[str, Any], key: str) -> str:
     if math.isnan(_float(entry["mean"].get(key))):
         return "—"
     std = _float(entry["std"].get(key))
@@ -194,19 +194,19 @@ def render_table(summary: dict[str, Any]) -> str:
         for metric in TESTED_METRICS:
             test = comparisons.get(metric, {}).get(algo)
             mark = f" {test['mark']}" if test and test["mark"] else ""
-            cells += [_mean_std_cell(entry, metric) + mark, _fmt(test["p"], ".2g") if test else "—"]
+            cells += [mean_std_cell(entry, metric) + mark, _fmt(test["p"], ".2g") if test else "—"]
             if metric == "ER":
                 cells.append(_fmt(test.get("d"), ".2f") if test else "—")
                 if max_er:
-                    cells.append(_mean_std_cell(entry, "ER_fraction"))
+                    cells.append(mean_std_cell(entry, "ER_fraction"))
         if eval_plan:
-            cells += [_mean_std_cell(entry, f"ER{PLAN_SUFFIX}"), _mean_std_cell(entry, f"SR{PLAN_SUFFIX}")]
+            cells += [mean_std_cell(entry, f"ER{PLAN_SUFFIX}"), mean_std_cell(entry, f"SR{PLAN_SUFFIX}")]
         test = comparisons.get(FAILURES, {}).get(algo)
         mark = f" {test['mark']}" if test and test["mark"] else ""
         cells += [
-            _mean_std_cell(entry, FAILURES) + mark,
+            mean_std_cell(entry, FAILURES) + mark,
             _fmt(test["p"], ".2g") if test else "—",
-            _mean_std_cell(entry, "training_failures"),
+            mean_std_cell(entry, "training_failures"),
         ]
         cells.append(_fmt(entry["mean"].get("wall_seconds")))
         lines.append("| " + " | ".join(cells) + " |")
@@ -221,8 +221,49 @@ def render_table(summary: dict[str, Any]) -> str:
     if summary.get("failed"):
         lines += ["", "Failed runs (not in the table):"]
         lines += [f"- {item['run']}: {item['error']} (`{item['traceback']}`)" for item in summary["failed"]]
+    lines += render_rliable_table(summary)
     lines += ["", f"sb3_rlap {settings.get('version')}; command: `{settings.get('command')}`", ""]
     return "\n".join(lines)
+
+
+def interval_cell(entry: dict[str, Any] | None, key: str = "iqm") -> str:
+    if not entry:
+        return "—"
+    return f"{_fmt(entry[key])} [{_fmt(entry['ci'][0])}, {_fmt(entry['ci'][1])}]"
+
+
+def render_rliable_table(summary: dict[str, Any]) -> list[str]:
+    """The lines of ``table.md``'s second table: rliable's IQMs and probabilities of improvement."""
+    robust = summary.get("rliable")
+    if not robust or not robust["iqm"]:
+        return []
+    bootstrap = robust["bootstrap"]
+    normalised = any(NORMALISED in entry for entry in robust["iqm"].values())
+    header = ["algorithm", "IQM ER [95 % CI]", *(["IQM ER / max"] if normalised else []), "IQM SR [95 % CI]"]
+    header += ["P(RLAP-MOP > it), ER", "P(RLAP-MOP > it), SR"]
+    lines = [
+        "",
+        "## rliable: interquartile means and probabilities of improvement",
+        "",
+        f"IQM over seeds with {bootstrap['confidence']:.0%} stratified-bootstrap CIs (percentile, "
+        f"{bootstrap['reps']} resamples, seed {bootstrap['seed']}); P(RLAP-MOP > it): the probability that "
+        "RLAP-MOP (on the row's base) scores higher than the row's algorithm on a seed, with its CI: "
+        "`+` the CI above 0.5, `=` it holds 0.5, `-` below. Performance profile in `rliable.png`.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join("---" for _ in header) + "|",
+    ]
+    for algo, entry in robust["iqm"].items():
+        cells = [ALGO_LABELS.get(algo, algo), interval_cell(entry["ER"])]
+        if normalised:
+            cells.append(interval_cell(entry.get(NORMALISED)))
+        cells.append(interval_cell(entry["SR"]))
+        improvement = robust["probability_of_improvement"].get(algo)
+        for metric in ("ER", "SR"):
+            test = improvement[metric] if improvement else None
+            cells.append(f"{interval_cell(test, 'p')} {test['verdict']}" if test else "—")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
 
 
 def write_curves_csv(path: str, records: dict[str, dict[str, Any]]) -> None:
@@ -272,7 +313,7 @@ def plot_curves(path: str, records: dict[str, dict[str, Any]], algos: list[str],
                 if steps.size == 0:
                     continue
                 label = ALGO_LABELS.get(algo, algo) + (" + planning" if suffix else "") + f" ({len(runs)} runs)"
-                color = COLORS.get(algo)
+                color = _color(algo)
                 ax.plot(steps, median, style, marker="s", markersize=3.5, color=color, label=label)
                 ax.fill_between(steps, q1, q3, color=color, alpha=0.2 if not suffix else 0.1, linewidth=0)
         if metric == "ER" and max_er:
@@ -288,6 +329,47 @@ def plot_curves(path: str, records: dict[str, dict[str, Any]], algos: list[str],
     fig.savefig(path, dpi=120)
 
 
+def _color(algo: str) -> str | None:
+    return REGISTRY[algo].color if algo in REGISTRY else None
+
+
+def plot_rliable(path: str, summary: dict[str, Any]) -> None:
+    """``rliable.png``: the IQM of the (normalised) ER and of the SR with their CIs per algorithm, and the
+    performance profile (the fraction of runs whose score exceeds each threshold, with its CI band)."""
+    robust = summary["rliable"]
+    fig = Figure(figsize=(13, 3.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 3)
+    algos = list(robust["iqm"])
+    score = robust["profile_score"]
+    er_key = NORMALISED if score != "ER" else "ER"
+    for ax, metric, title in ((axes[0], er_key, f"IQM of {score}"), (axes[1], "SR", "IQM of SR")):
+        for row, algo in enumerate(algos):
+            entry = robust["iqm"][algo][metric]
+            low, high = entry["ci"]
+            ax.barh(row, high - low, left=low, height=0.6, color=_color(algo), alpha=0.6)
+            ax.plot([entry["iqm"]] * 2, [row - 0.3, row + 0.3], color="black", linewidth=1.5)
+        ax.set_yticks(range(len(algos)), [ALGO_LABELS.get(algo, algo) for algo in algos])
+        ax.set_ylim(max(len(algos), 1) - 0.5, -0.5)  # the first algorithm on top
+        if metric != "ER":  # scores in [0, 1]
+            ax.set_xlim(-0.02, 1.02)
+        ax.set_title(f"{title} (95 % CI)")
+        ax.grid(axis="x", alpha=0.3)
+    profile = robust["performance_profile"]
+    for algo, entry in profile["profiles"].items():
+        axes[2].plot(profile["taus"], entry["fraction"], color=_color(algo), label=ALGO_LABELS.get(algo, algo))
+        axes[2].fill_between(profile["taus"], *entry["ci"], color=_color(algo), alpha=0.15, linewidth=0)
+    axes[2].set_xlabel(f"threshold τ on {score}")
+    axes[2].set_ylabel(f"fraction of runs with {score} > τ")
+    axes[2].set_title("performance profile")
+    axes[2].set_ylim(-0.02, 1.02)
+    axes[2].grid(alpha=0.3)
+    if algos:
+        axes[2].legend(fontsize="small", loc="best")
+    fig.suptitle("rliable: final deterministic policy, stratified bootstrap over seeds", fontsize="medium")
+    fig.savefig(path, dpi=120)
+
+
 def write_report(
     out_dir: str,
     records: dict[str, dict[str, Any]],
@@ -296,7 +378,7 @@ def write_report(
     settings: dict[str, Any],
     errors: dict[str, str] | None = None,
 ) -> dict[str, Any]:
-    """Write all five files into ``out_dir`` and return the summary.
+    """Write all six files into ``out_dir`` and return the summary.
 
     :param records: the finished runs' records by run name
     :param settings: as for :func:`build_summary`; ``command`` goes to ``command.txt``
@@ -309,6 +391,7 @@ def write_report(
     with open(os.path.join(out_dir, "table.md"), "w") as file:
         file.write(render_table(summary))
     plot_curves(os.path.join(out_dir, "curves.png"), records, algos, settings.get("max_er"))
+    plot_rliable(os.path.join(out_dir, "rliable.png"), summary)
     with open(os.path.join(out_dir, "command.txt"), "w") as file:
         file.write(settings.get("command", "") + "\n")
     return summary

@@ -1,25 +1,30 @@
-"""One (algorithm, seed) run, and all of them in worker processes, resumably and crash-isolated.
+"""One (algorithm, seed) run, and all of them on an executor, resumably and crash-isolated.
 
-Each finished run writes ``DIR/runs/{algo}_seed{seed}.json`` (its curve, final metrics and the
-configuration it ran with) from inside its worker, so nothing finished is lost if the others crash
-or the parent is interrupted; a rerun skips runs whose file exists (and refuses files written with
-another configuration). A run that raises writes its traceback to ``{algo}_seed{seed}.error.txt``
-and the others carry on; it has no ``.json``, so the next invocation retries it.
+Each finished run writes ``DIR/runs/{algo}_seed{seed}.json`` (its curve, final metrics, the
+configuration it ran with and the code that made it) from inside its worker, so nothing finished is
+lost if the others crash or the parent is interrupted; a rerun skips runs whose file exists, refuses
+files written with another configuration, and refuses files written by other code unless told to
+rerun or accept them. A run that raises writes its traceback to ``{algo}_seed{seed}.error.txt`` and
+the others carry on; it has no ``.json``, so the next invocation retries it.
+
+The runs go to any ``concurrent.futures.Executor`` (:mod:`sb3_rlap.experiments.benchmark.executors`:
+worker processes here, a Ray cluster, SLURM through submitit), or run one after another in this
+process; whichever ran them, the records land in ``DIR/runs/``.
 """
 
 from __future__ import annotations
 
+import glob
 import hashlib
+import importlib.metadata
 import json
-import multiprocessing
 import os
 import time
 import traceback
-import warnings
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -27,21 +32,42 @@ import torch as th
 from tqdm.auto import tqdm
 
 RUNS_DIR = "runs"
-PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# The installed sb3_rlap package: algorithms, planners, envs, harness and hyperparameter files.
+PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+# The libraries whose version can change a seeded result.
+LIBRARIES = ("torch", "stable-baselines3", "gymnasium", "pymoo", "numpy")
+StalePolicy = Literal["refuse", "accept", "rerun"]
 
 
-def code_digest() -> str:
-    """A short hash of the package's code and YAML, stored in every run: results are reproducible by the code
-    that made them, so a resumed benchmark can say which finished runs another version of the code wrote."""
+def code_digest(package_dir: str = PACKAGE_DIR) -> str:
+    """A short hash of every ``.py`` and ``.yml`` file of the package (paths and contents).
+
+    :param package_dir: the package's folder (default: the installed ``sb3_rlap``)
+    """
     digest = hashlib.sha256()
-    for root, _, files in sorted(os.walk(PACKAGE_DIR)):
+    for root, dirs, files in os.walk(package_dir):
+        dirs.sort()  # os.walk descends in this order
         for name in sorted(files):
             if name.endswith((".py", ".yml")):
                 path = os.path.join(root, name)
-                digest.update(os.path.relpath(path, PACKAGE_DIR).encode())
+                digest.update(os.path.relpath(path, package_dir).replace(os.sep, "/").encode())
                 with open(path, "rb") as file:
                     digest.update(file.read())
     return digest.hexdigest()[:12]
+
+
+def library_versions() -> dict[str, str]:
+    """The installed versions of :data:`LIBRARIES`."""
+    return {name: importlib.metadata.version(name) for name in LIBRARIES}
+
+
+def provenance() -> dict[str, Any]:
+    """What made a result besides its configuration, stored in every run: ``{"code": digest, "versions": ...}``.
+
+    Results are reproducible by the code that made them, so a resumed benchmark can tell which finished
+    runs other code wrote.
+    """
+    return {"code": code_digest(), "versions": library_versions()}
 
 
 @dataclass(frozen=True)
@@ -180,7 +206,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     return {
         "config": spec.config(),
         "version": sb3_rlap.__version__,
-        "code": code_digest(),
+        **provenance(),
         "curve": callback.curve,
         "final": dict(callback.curve[-1]),
         "wall_seconds": wall,
@@ -196,12 +222,13 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     :return: ``{"status": "ok", "record": ...}`` or ``{"status": "error", "error": traceback}``
     """
     os.makedirs(os.path.dirname(spec.result_path), exist_ok=True)
+    for leftover in glob.glob(glob.escape(spec.result_path) + ".tmp*"):  # from an attempt killed while writing
+        os.remove(leftover)
     try:
         record = train_and_evaluate(spec)
     except Exception:
         error = traceback.format_exc()
-        with open(spec.error_path, "w") as file:
-            file.write(f"{spec.name}\n{json.dumps(spec.config(), default=str)}\n\n{error}")
+        _write_error(spec, f"{spec.name}\n{json.dumps(spec.config(), default=str)}\n\n{error}")
         return {"status": "error", "error": error}
     _write_json(spec.result_path, record)
     if os.path.exists(spec.error_path):  # an earlier attempt's traceback no longer applies
@@ -209,9 +236,17 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     return {"status": "ok", "record": record}
 
 
-def _init_worker() -> None:
-    # One thread per worker: the workers are the parallelism; more threads only contend for cores.
+def run_in_worker(spec: RunSpec) -> dict[str, Any]:
+    """:func:`run_one` in a worker (a pool process, a Ray task, a SLURM job): one thread, since the workers
+    are the parallelism and more threads only contend for cores."""
     th.set_num_threads(1)
+    return run_one(spec)
+
+
+def _write_error(spec: RunSpec, text: str) -> None:
+    os.makedirs(os.path.dirname(spec.error_path), exist_ok=True)
+    with open(spec.error_path, "w") as file:
+        file.write(text)
 
 
 def load_finished(spec: RunSpec) -> dict[str, Any] | None:
@@ -233,6 +268,56 @@ def load_finished(spec: RunSpec) -> dict[str, Any] | None:
     return record
 
 
+class StaleRunsError(ValueError):
+    """Finished runs in the folder were written by other code than this one."""
+
+
+def _difference(record: dict[str, Any], current: dict[str, Any]) -> str:
+    """How a stored run's provenance differs from ``current``, e.g. ``code 0123456789ab, torch 2.12.0``."""
+    parts = [] if record.get("code") == current["code"] else [f"code {record.get('code')}"]
+    stored = record.get("versions") or {}
+    parts += [
+        f"{name} {stored.get(name, '?')}"
+        for name, version in current["versions"].items()
+        if stored.get(name) != version
+    ]
+    return ", ".join(parts)
+
+
+def check_finished(specs: list[RunSpec], stale: StalePolicy = "refuse") -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """The finished runs among ``specs`` that will be reused, and the stale ones (written by other code).
+
+    :param stale: what to do with stale runs: ``"refuse"`` (raise), ``"accept"`` (reuse them as they are)
+        or ``"rerun"`` (leave them out of the reused runs, so they run again)
+    :return: ``({run name: record} to reuse, stale run names)``
+    :raises ValueError: if a stored run has other settings
+    :raises StaleRunsError: if ``stale == "refuse"`` and some finished run was written by other code
+    """
+    current = provenance()
+    finished, stale_names, differences = {}, [], {}
+    for spec in specs:
+        record = load_finished(spec)
+        if record is None:
+            continue
+        difference = _difference(record, current)
+        if difference:
+            stale_names.append(spec.name)
+            differences[spec.name] = difference
+            if stale == "rerun":
+                continue
+        finished[spec.name] = record
+    if stale_names and stale == "refuse":
+        folder = os.path.dirname(specs[0].result_path)
+        listed = "; ".join(f"{name} ({difference})" for name, difference in differences.items())
+        versions = ", ".join(f"{name} {version}" for name, version in current["versions"].items())
+        raise StaleRunsError(
+            f"{len(stale_names)} finished run(s) in {folder} were written by other code than this one "
+            f"(code {current['code']}, {versions}): {listed}. Rerun them with this code (--rerun-stale, or delete "
+            "their .json files), or reuse them as they are (--accept-stale, recorded in summary.json)."
+        )
+    return finished, stale_names
+
+
 @dataclass
 class Outcome:
     """What a batch of runs ended with: records by run name, and tracebacks of the failed ones."""
@@ -240,67 +325,60 @@ class Outcome:
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
+    #: Finished runs written by other code: reused (``stale="accept"``) or run again (``"rerun"``).
+    stale: list[str] = field(default_factory=list)
 
 
-def run_all(specs: list[RunSpec], jobs: int, progress: bool = True) -> Outcome:
-    """Run every spec not finished yet, ``jobs`` at a time, with a progress bar over runs.
+def run_all(
+    specs: list[RunSpec], executor: Executor | None = None, progress: bool = True, stale: StalePolicy = "refuse"
+) -> Outcome:
+    """Run every spec not finished yet on ``executor``, with a progress bar over runs.
 
-    ``jobs == 1`` runs in this process (no spawn start-up); otherwise spawned worker processes.
-    A worker that dies outright (segfault, out of memory) fails the runs it took down with it;
-    they have no ``.json``, so a rerun retries them.
+    Without an executor the runs go one after another in this process (no start-up cost). A worker that
+    dies outright (segfault, out of memory, a lost node) fails the runs it took down with it; they have no
+    ``.json``, so a rerun retries them.
 
-    :raises ValueError: before running anything, if a stored run has other settings
+    :param executor: where the runs go (each one :func:`run_in_worker`), e.g. from
+        :func:`sb3_rlap.experiments.benchmark.executors.make_executor`; it must see this folder (a shared
+        filesystem on a cluster), or the records are written here as the results come back
+    :param stale: what to do with finished runs written by other code (see :func:`check_finished`)
+    :raises ValueError: before running anything, if a stored run has other settings (or is stale and
+        ``stale == "refuse"``)
     """
-    outcome = Outcome()
-    todo, stale = [], []
-    code = code_digest()
-    for spec in specs:
-        record = load_finished(spec)
-        if record is None:
-            todo.append(spec)
-        else:
-            outcome.records[spec.name] = record
-            outcome.skipped.append(spec.name)
-            if record.get("code") != code:
-                stale.append(spec.name)
-    if stale:
-        warnings.warn(
-            f"{len(stale)} finished run(s) in {os.path.dirname(specs[0].result_path)} were written by other sb3_rlap "
-            f"code than this one (code {code}): {', '.join(stale)}. They are reused as they are; delete their .json "
-            "files to rerun them with this code.",
-            UserWarning,
-            stacklevel=2,
-        )
+    finished, stale_names = check_finished(specs, stale)
+    outcome = Outcome(records=dict(finished), skipped=list(finished), stale=stale_names)
+    todo = [spec for spec in specs if spec.name not in finished]
     bar = tqdm(total=len(specs), initial=len(outcome.skipped), desc="runs", unit="run", disable=not progress)
 
     def collect(spec: RunSpec, result: dict[str, Any]) -> None:
         if result["status"] == "ok":
             outcome.records[spec.name] = result["record"]
+            if not os.path.exists(spec.result_path):  # a worker on a machine without this folder
+                os.makedirs(os.path.dirname(spec.result_path), exist_ok=True)
+                _write_json(spec.result_path, result["record"])
         else:
             outcome.errors[spec.name] = result["error"]
+            if not os.path.exists(spec.error_path):
+                _write_error(spec, result["error"])
         bar.set_postfix_str(f"{spec.name} {'ok' if result['status'] == 'ok' else 'FAILED'}", refresh=False)
         bar.update(1)
 
-    if jobs <= 1 or len(todo) <= 1:
+    if executor is None:
         threads = th.get_num_threads()
-        _init_worker()
         try:
             for spec in todo:
-                collect(spec, run_one(spec))
+                collect(spec, run_in_worker(spec))
         finally:
             th.set_num_threads(threads)
     else:
-        context = multiprocessing.get_context("spawn")  # fork after torch has started threads can hang
-        with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=context, initializer=_init_worker) as pool:
-            futures = {pool.submit(run_one, spec): spec for spec in todo}
-            for future in as_completed(futures):
-                spec = futures[future]
-                try:
-                    result = future.result()
-                except Exception:  # the worker process itself died
-                    result = {"status": "error", "error": traceback.format_exc()}
-                    with open(spec.error_path, "w") as file:
-                        file.write(f"{spec.name}: the worker process died\n\n{result['error']}")
-                collect(spec, result)
+        futures = {executor.submit(run_in_worker, spec): spec for spec in todo}
+        for future in as_completed(futures):
+            spec = futures[future]
+            try:
+                result = future.result()
+            except Exception:  # the worker itself died
+                result = {"status": "error", "error": traceback.format_exc()}
+                _write_error(spec, f"{spec.name}: the worker died\n\n{result['error']}")
+            collect(spec, result)
     bar.close()
     return outcome
