@@ -22,6 +22,8 @@ exclude_patterns = ["_build"]
 
 # Headings get anchors, so that the guides' links to each other's sections resolve.
 myst_heading_anchors = 3
+# A guide may start at "##" (it reads the same on GitHub); the page then takes that heading as its title.
+suppress_warnings = ["myst.header"]
 
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
