@@ -93,6 +93,11 @@ V2_CANDIDATES: dict[str, dict[str, Any]] = {
     # it and a lateral speed between it and v1's 8 mm/s.
     "lat2": {"max_lateral_speed": 0.002},
     "lat4": {"max_lateral_speed": 0.004},
+    # lat4 never reaches the band (SR 0 on seeds 0-1), lat2 passes through it in 17 of 20 episodes (seed 0,
+    # then fails on dn): between them.
+    "lat3": {"max_lateral_speed": 0.003},
+    # lat3 does not reach it either (seeds 0-1): half-way between lat2 and lat3.
+    "lat2.5": {"max_lateral_speed": 0.0025},
 }
 
 

@@ -24,6 +24,12 @@ if [ "$phase" = a ]; then
   mop trust_0.3 --set trust_region=0.3
   mop trust_0.1_imitation_q --set trust_region=0.1 --set imitation_filter=q
 fi
+# The same at the paper's second setting, critic lr 2.5e-5, for the candidates of phase a.
+if [ "$phase" = b ]; then
+  bench ddpg_clr --algos ddpg --critic-lr 2.5e-5
+  mop paper_clr --critic-lr 2.5e-5
+  mop accept_q_imitation_q_clr --critic-lr 2.5e-5 --set plan_acceptance=q --set imitation_filter=q
+fi
 if [ "$phase" = c ]; then
   mop warm_start --set warm_start=true
   mop target_none --set reward_transform=none
