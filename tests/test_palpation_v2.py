@@ -7,6 +7,7 @@ import numpy as np
 
 import sb3_rlap  # noqa: F401
 from sb3_rlap import RLAP_MOP
+from sb3_rlap.common.training_failures import is_failure
 from sb3_rlap.envs.palpation import MOPalpationV1Env, proportional_controller
 
 
@@ -42,6 +43,8 @@ def test_success_is_reaching_the_band_and_held_is_the_v1_rate() -> None:
     assert any(info["in_band"] for _, info in steps)
     assert last["is_success"] and not last["is_success_held"] and last["failure"]
     assert last["force"] > env.unwrapped.bound_force
+    # ... which still counts as a training failure, though the paper calls it a success.
+    assert is_failure(last) and not is_failure({"is_success": True})
 
 
 def test_v2_keeps_v1s_physics_and_bounds_no_raw_dimension() -> None:

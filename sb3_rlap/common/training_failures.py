@@ -8,7 +8,18 @@ counted.
 
 from __future__ import annotations
 
+from typing import Any
+
 from stable_baselines3.common.callbacks import BaseCallback
+
+
+def is_failure(info: dict[str, Any]) -> bool:
+    """Whether an episode's last ``info`` marks a failure: the env's own ``info["failure"]`` where it gives one (an
+    env whose success does not end the episode, such as Palpation-v2, whose successful episodes can still fail
+    later), else ended by the env (not ``TimeLimit.truncated``) and not ``info["is_success"]``."""
+    if "failure" in info:
+        return bool(info["failure"])
+    return not info.get("TimeLimit.truncated", False) and not info.get("is_success", False)
 
 
 class TrainingFailuresCallback(BaseCallback):
@@ -38,10 +49,10 @@ class TrainingFailuresCallback(BaseCallback):
         for done, info in zip(dones, infos, strict=True):
             if done:
                 self.episodes += 1
-                if info.get("TimeLimit.truncated", False):
-                    self.truncations += 1
-                elif not info.get("is_success", False):
+                if is_failure(info):
                     self.failures += 1
+                elif info.get("TimeLimit.truncated", False):
+                    self.truncations += 1
         # Recorded every step: SB3 dumps the logger at episode ends (off-policy) or rollout ends (on-policy).
         self.logger.record("rollout/failures", self.failures)
         self.logger.record("rollout/truncations", self.truncations)

@@ -17,6 +17,8 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_rlap.common.training_failures import is_failure
+
 ER_GAMMA = 0.99  # SPEC section 2: ER is discounted with 0.99 whatever the training gamma
 EVAL_SEED_OFFSET = 10_000
 BASE_METRICS = ("ER", "SR", "return", "length")
@@ -65,7 +67,7 @@ def evaluate(
     n = len(envs)
     observations = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds, strict=True)]
     discounted, undiscounted = np.zeros(n), np.zeros(n)
-    lengths, success = np.zeros(n, dtype=int), np.full(n, np.nan)
+    lengths, success, held = np.zeros(n, dtype=int), np.full(n, np.nan), np.full(n, np.nan)
     objectives: np.ndarray | None = None
     active = np.ones(n, dtype=bool)
     extra = {"plan": True} if plan else {}
@@ -88,6 +90,8 @@ def evaluate(
                 active[i] = False
                 if "is_success" in info:
                     success[i] = float(bool(info["is_success"]))
+                if "is_success_held" in info:  # Palpation-v2: the v1 rate (in the band on the last step)
+                    held[i] = float(bool(info["is_success_held"]))
             else:
                 observations[i] = obs
     metrics = {
@@ -96,6 +100,8 @@ def evaluate(
         "return": float(undiscounted.mean()),
         "length": float(lengths.mean()),
     }
+    if not np.isnan(held).all():
+        metrics["SR_held"] = float(np.nanmean(held))
     assert objectives is not None  # every episode has at least one step
     for j, value in enumerate(objectives.mean(axis=0)):
         metrics[f"return_obj{j}"] = float(value)
@@ -168,7 +174,7 @@ class BenchmarkEvalCallback(BaseCallback):
         for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
             if done:
                 self.training_episodes += 1
-                if not info.get("TimeLimit.truncated", False) and not info.get("is_success", False):
+                if is_failure(info):
                     self.training_failures += 1
         self._evaluate_due()
         return True
