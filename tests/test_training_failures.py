@@ -24,10 +24,10 @@ class FlagCounter(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if truncated and not terminated:
-            self.truncations += 1
-        elif terminated and not info.get("is_success", False):
+        if info.get("failure", terminated and not truncated and not info.get("is_success", False)):
             self.failures += 1
+        elif truncated and not terminated:
+            self.truncations += 1
         return obs, float(reward), terminated, truncated, info
 
 
@@ -46,6 +46,16 @@ class EndsAsSuccess(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class FailsAtTheTimeLimit(gym.Wrapper):
+    """Marks ``info["failure"]`` on the step its time limit cuts: the env's own verdict overrides the rule."""
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if truncated and not terminated:
+            info = {**info, "failure": True}
+        return obs, reward, terminated, truncated, info
+
+
 class Recorder(KVWriter):
     def __init__(self) -> None:
         self.dumps: list[dict[str, Any]] = []
@@ -58,7 +68,9 @@ def test_counts_match_the_env_flags() -> None:
     # A 60-step time limit cuts some random-action episodes; the pole ends the others.
     counters = [FlagCounter(gym.make("sb3_rlap/MOCartPole-v1", max_episode_steps=60)) for _ in range(2)]
     success_env = FlagCounter(EndsAsSuccess(gym.make("sb3_rlap/MOCartPole-v1")))
-    envs = [*counters, success_env]
+    # Every episode ends at its 5-step limit, each a failure by the env's own info["failure"].
+    failing_env = FlagCounter(FailsAtTheTimeLimit(gym.make("sb3_rlap/MOCartPole-v1", max_episode_steps=5)))
+    envs = [*counters, success_env, failing_env]
     model = DDPG("MlpPolicy", DummyVecEnv([lambda env=env: env for env in envs]), learning_starts=10**6, seed=0)
     recorder = Recorder()
     model.set_logger(Logger(folder=None, output_formats=[recorder]))
@@ -67,6 +79,7 @@ def test_counts_match_the_env_flags() -> None:
 
     failures, truncations = sum(e.failures for e in envs), sum(e.truncations for e in envs)
     assert failures > 0 and truncations > 0  # both kinds of ending happened
+    assert failing_env.failures == STEPS // 5 and failing_env.truncations == 0
     assert (callback.failures, callback.truncations) == (failures, truncations)
     assert callback.episodes > failures + truncations  # the successful terminations, counted as neither
     assert callback.steps == STEPS * len(envs)

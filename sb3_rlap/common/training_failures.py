@@ -1,9 +1,9 @@
 """Training failures on any env: episodes the env ended itself (``terminated``) against those the time limit cut.
 
-The benchmark counts failures the same way (``sb3_rlap.experiments.benchmark.evaluation``): an episode fails
-when it ends without being truncated and without ``info["is_success"]``. An env whose termination can be a
-success (a goal reached) marks it with ``info["is_success"] = True``, SB3's convention, so that it is not
-counted.
+The benchmark counts failures by the same rule (:func:`is_failure`): an episode fails when its last info says
+so (``info["failure"]``, where the env gives it), else when it ends without being truncated and without
+``info["is_success"]``. An env whose termination can be a success (a goal reached) marks it with
+``info["is_success"] = True``, SB3's convention, so that it is not counted.
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ class TrainingFailuresCallback(BaseCallback):
 
     def __init__(self, verbose: int = 0) -> None:
         super().__init__(verbose)
-        #: Episodes ended by the env itself (``terminated``) and not marked ``info["is_success"]``.
+        #: Failed episodes (:func:`is_failure`): ended by the env itself and not marked ``info["is_success"]``,
+        #: or marked ``info["failure"]``.
         self.failures = 0
-        #: Episodes cut by a time limit (``info["TimeLimit.truncated"]``, which SB3's VecEnvs set).
+        #: Episodes cut by a time limit (``info["TimeLimit.truncated"]``, which SB3's VecEnvs set) that did not fail.
         self.truncations = 0
         #: Episodes ended in any way.
         self.episodes = 0
