@@ -20,10 +20,14 @@ from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.rlap.imitation import conservative_q
 
 #: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
-#: imitated. The other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``,
+#: imitated; ``"guarded"`` executes, stores and imitates a plan only where the critic prefers it to the policy's
+#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both. The other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``,
 #: ``imitation_filter``) default to the preset's values and override them one by one.
 PLANNING_PRESETS: dict[str, dict[str, Any]] = {
     "paper": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="always", imitation_filter="none"),
+    # Chosen on the tuning seeds of issue 19's study (benchmarks/v1/study, docs/results.md): a plan is executed
+    # and stored only where the critic prefers it to the policy's own action, and imitated only while it does.
+    "guarded": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="q", imitation_filter="q"),
 }
 
 

@@ -9,9 +9,13 @@ set -euo pipefail
 out=${CONFIRM_OUT:-benchmarks/v1/confirm}
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 "$@"; }
 v1=sb3_rlap/MOCartPole-v1
-bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --eval-freq 600 --out $out/cartpole_paper
-bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --eval-freq 600 --critic-lr 2.5e-5 \
+bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
+  --out $out/cartpole_paper
+bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
+  --critic-lr 2.5e-5 \
   --out $out/cartpole_critic_lr_2.5e-5
-bench --env sb3_rlap/Palpation-v1 --seeds 20 --algos rlap_mop --set planner_backend=torch --eval-freq 1000 \
+bench --env sb3_rlap/Palpation-v1 --seeds 20 --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+  --eval-freq 1000 \
   --out $out/palpation
-bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --eval-freq 600 --out $out/cartpole_td3_sac
+bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
+  --out $out/cartpole_td3_sac

@@ -29,6 +29,7 @@ if [ "$phase" = b ]; then
   bench ddpg_clr --algos ddpg --critic-lr 2.5e-5
   mop paper_clr --critic-lr 2.5e-5
   mop accept_q_imitation_q_clr --critic-lr 2.5e-5 --set plan_acceptance=q --set imitation_filter=q
+  mop accept_q_clr --critic-lr 2.5e-5 --set plan_acceptance=q
 fi
 if [ "$phase" = c ]; then
   mop warm_start --set warm_start=true
