@@ -168,3 +168,61 @@ def test_every_source_folder_is_an_installed_package() -> None:
         if "__pycache__" not in path.parts
     }
     assert folders <= set(find_packages(str(root.parent), include=["sb3_rlap*"]))
+
+
+def test_bases_out_of_order_fail_where_the_class_is_defined_with_the_order() -> None:
+    from sb3_rlap.rlap import MultiObjectivePlanning, TD3Updates
+
+    order = r"DDPG comes before TD3Updates.*class X\(MultiObjectivePlanning, TD3Updates, DDPG\)"
+    with pytest.raises(TypeError, match=order):
+
+        class X(MultiObjectivePlanning, DDPG, TD3Updates):
+            pass
+
+    class Y(MultiObjectivePlanning, TD3Updates, DDPG):  # the order the message gives
+        pass
+
+    assert Y("MlpPolicy", CARTPOLE, **tiny_kwargs()).learn(60).num_timesteps == 60
+
+
+def test_the_hooks_are_abstract() -> None:
+    from sb3_rlap.rlap import RLAP, TD3Updates
+
+    assert {"_make_planner", "_planning_q_value"} <= RLAP.__abstractmethods__
+
+    class NoPlannerSide(TD3Updates, DDPG):
+        pass
+
+    with pytest.raises(TypeError, match="abstract method _make_planner"):
+        NoPlannerSide("MlpPolicy", CARTPOLE, **tiny_kwargs())
+
+
+def test_planner_class_replaces_the_backend() -> None:
+    import functools
+
+    from sb3_rlap.planners import MultiObjectivePlanner, PlanResult, SingleObjectivePlanner
+
+    class Centre:
+        """Plans the centre of the action box for every state."""
+
+        def plan(self, obs, model, rng, warm_start=None):
+            return PlanResult(np.zeros((len(obs), self.action_dim), dtype=np.float32), np.ones(len(obs), dtype=int))
+
+    class CentreMOP(Centre, MultiObjectivePlanner):
+        pass
+
+    class CentreSOP(Centre, SingleObjectivePlanner):
+        pass
+
+    for cls, planner_class in (
+        (RLAP_MOP, CentreMOP),
+        (RLAP_SOP, CentreSOP),
+        (RLAP_MOP, functools.partial(CentreMOP)),  # a factory is built the same way
+    ):
+        model = cls("MlpPolicy", CARTPOLE, planner_class=planner_class, **tiny_kwargs()).learn(200)
+        assert type(model.planner) in (CentreMOP, CentreSOP) and model.total_planned_steps > 0
+        assert not model.planned_pairs.pairs()[1].any()  # every stored plan is the planner's zero action
+    with pytest.raises(TypeError, match=r"must build a sb3_rlap\.planners\.Planner"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner_class=lambda **arguments: object(), **tiny_kwargs())
+    with pytest.raises(TypeError, match="planner_class must be"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner_class="torch", **tiny_kwargs())

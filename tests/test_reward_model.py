@@ -1,4 +1,4 @@
-"""What the reward model is fitted to: raw r, log r or a sigmoid head (SPEC section 1)."""
+"""What the reward model is fitted to: raw r, log r or a sigmoid head (docs/design.md, the paper's open decisions)."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ import pytest
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import configure
+from stable_baselines3.common.logger import KVWriter, Logger, configure
 from stable_baselines3.td3.policies import TD3Policy
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -152,6 +152,29 @@ def test_tensorboard_event_file_holds_the_rlap_scalars(tmp_path):
         "train/actor_learning_rate",
     }
     assert expected <= tags
+
+
+class _Windows(KVWriter):
+    """Every dumped log window, as a dict."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0) -> None:
+        self.rows.append(dict(key_values))
+
+
+def test_a_window_without_a_plan_logs_no_planner_time_or_front_size():
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(learning_starts=150))
+    windows = _Windows()
+    model.set_logger(Logger(None, [windows]))
+    model.learn(400, log_interval=1)
+    planned = [row for row in windows.rows if row["rlap/planner_calls"] > 0]
+    unplanned = [row for row in windows.rows if row["rlap/planner_calls"] == 0]
+    assert planned and unplanned  # the warm-up's windows plan nothing
+    assert all("rlap/planner_ms" in row and "rlap/pareto_size" in row for row in planned)
+    assert not any("rlap/planner_ms" in row or "rlap/pareto_size" in row for row in unplanned)
+    assert all("rlap/planned_fraction" in row for row in windows.rows)  # 0 there is a value: no plan was due
 
 
 def test_mo_gymnasium_env_is_wrapped_in_linear_reward(capsys):

@@ -10,7 +10,8 @@ from typing import Any
 
 import torch as th
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 
 
@@ -19,14 +20,23 @@ class SeparateActorLearningRate(OffPolicyAlgorithm):
     coefficient), ``actor_learning_rate`` the actor. Nothing else changes, so with equal rates the
     algorithm is SB3's own, bit for bit.
 
-    :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``)
+    :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``, which stays
+        the critic's)
+    :param kwargs: the SB3 algorithm's arguments
     """
 
     actor: Any  # the base algorithm's actor (each SB3 algorithm types its own)
 
-    def __init__(self, *args: Any, actor_learning_rate: float | Schedule | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        policy: str | type[BasePolicy],
+        env: GymEnv | str,
+        *,
+        actor_learning_rate: float | Schedule | None = None,
+        **kwargs: Any,
+    ) -> None:
         self.actor_learning_rate = actor_learning_rate
-        super().__init__(*args, **kwargs)
+        super().__init__(policy, env, **kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()

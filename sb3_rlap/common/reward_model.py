@@ -4,7 +4,8 @@ Each objective ``j`` has a *target*: the fitted space its output lives in.
 
 - ``log``: MSE on ``log r``. Near the bounds, where planning happens, the paper's rewards are about
   ``exp(-8)`` and the effect of one action on them is below a regression's error on ``r``: a fit of
-  ``r`` is flat there, a fit of ``log r`` is not (SPEC section 1). Only for rewards ``> 0``.
+  ``r`` is flat there, a fit of ``log r`` is not (measured in ``tests/test_reward_model.py``). Only for
+  rewards ``> 0``.
 - ``standardize``: MSE on ``(r - mean_j) / std_j`` with running statistics of the objective's
   rewards, kept in the model's buffers (so ``save``/``load`` carry them). Sign-safe, and objectives
   of very different scales weigh alike in the summed loss.

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import Any, TypeVar
 
+import torch as th
 from stable_baselines3 import DDPG
-from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
+from sb3_rlap.common.composition import constructor_arguments
 
 SelfDDPGBaseline = TypeVar("SelfDDPGBaseline", bound="DDPGBaseline")
 
@@ -16,12 +21,38 @@ class DDPGBaseline(SeparateActorLearningRate, DDPG):
     """SB3's ``DDPG`` (its policy, buffer and update, n-step returns included) plus ``actor_learning_rate``.
 
     It shares no code with RLAP, so a change to RLAP cannot change the baseline it is compared with.
-    With ``actor_learning_rate == learning_rate`` it is SB3's ``DDPG`` bit for bit. Arguments: those of
-    SB3's ``DDPG`` plus
-
-    :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``, which
-        stays the critic's)
+    With ``actor_learning_rate == learning_rate`` it is SB3's ``DDPG`` bit for bit. Arguments, each documented
+    once: SB3 ``DDPG``'s (``policy`` to ``device``; ``learning_rate`` is the critic's) and ``actor_learning_rate``
+    (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`).
     """
+
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        *,
+        actor_learning_rate: float | Schedule | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(**constructor_arguments(locals()))
 
     def learn(
         self: SelfDDPGBaseline,

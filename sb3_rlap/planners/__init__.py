@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TypeVar
+
 import numpy as np
 
 from sb3_rlap.planners.base import (
@@ -14,36 +17,46 @@ from sb3_rlap.planners.base import (
 from sb3_rlap.planners.pymoo_backend import PymooGAPlanner, PymooNSGA2Planner
 from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner
 
-PLANNER_BACKENDS = ("pymoo", "torch")
+P = TypeVar("P", bound=Planner)
+
+#: The built-in planners of each ``planner_backend``: RLAP-MOP's NSGA-II and RLAP-SOP's GA.
+MOP_PLANNERS: dict[str, type[MultiObjectivePlanner]] = {"pymoo": PymooNSGA2Planner, "torch": TorchNSGA2Planner}
+SOP_PLANNERS: dict[str, type[SingleObjectivePlanner]] = {"pymoo": PymooGAPlanner, "torch": TorchGAPlanner}
+PLANNER_BACKENDS = tuple(MOP_PLANNERS)
+
+
+def backend_planner(backend: str, planners: Mapping[str, type[P]]) -> type[P]:
+    """The planner class of ``backend`` among ``planners`` (:data:`MOP_PLANNERS` or :data:`SOP_PLANNERS`).
+
+    :raises ValueError: an unknown backend
+    """
+    if backend not in planners:
+        raise ValueError(f"planner_backend must be one of {tuple(planners)}, got {backend!r}")
+    return planners[backend]
 
 
 def make_mop_planner(backend: str, **kwargs) -> MultiObjectivePlanner:
     """NSGA-II planner of ``backend`` (see :class:`MultiObjectivePlanner` for ``kwargs``)."""
-    if backend == "pymoo":
-        return PymooNSGA2Planner(**kwargs)
-    if backend == "torch":
-        return TorchNSGA2Planner(**kwargs)
-    raise ValueError(f"planner_backend must be one of {PLANNER_BACKENDS}, got {backend!r}")
+    return backend_planner(backend, MOP_PLANNERS)(**kwargs)
 
 
 def make_sop_planner(
     backend: str, action_dim: int, population_size: int, n_generations: int, objective_weights: np.ndarray
 ) -> SingleObjectivePlanner:
     """Single-objective GA planner of ``backend``."""
-    if backend == "pymoo":
-        return PymooGAPlanner(action_dim, population_size, n_generations, objective_weights)
-    if backend == "torch":
-        return TorchGAPlanner(action_dim, population_size, n_generations, objective_weights)
-    raise ValueError(f"planner_backend must be one of {PLANNER_BACKENDS}, got {backend!r}")
+    return backend_planner(backend, SOP_PLANNERS)(action_dim, population_size, n_generations, objective_weights)
 
 
 __all__ = [
+    "MOP_PLANNERS",
     "PLANNER_BACKENDS",
+    "SOP_PLANNERS",
     "MultiObjectivePlanner",
     "PlanResult",
     "Planner",
     "PlanningModel",
     "SingleObjectivePlanner",
+    "backend_planner",
     "make_mop_planner",
     "make_sop_planner",
 ]

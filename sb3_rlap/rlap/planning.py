@@ -1,28 +1,45 @@
-"""Which planner RLAP hands the dangerous states to: RLAP-SOP's GA or RLAP-MOP's NSGA-II (mixins)."""
+"""The planner side of an RLAP class: which planner the dangerous states go to, RLAP-SOP's GA or RLAP-MOP's
+NSGA-II (mixins; each implements :meth:`sb3_rlap.rlap.RLAP._make_planner`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from sb3_rlap.planners import MultiObjectivePlanner, SingleObjectivePlanner, make_mop_planner, make_sop_planner
+import numpy as np
+from stable_baselines3.common.type_aliases import GymEnv
+
+from sb3_rlap.common.policies import RewardModelPolicy
+from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, Planner
 from sb3_rlap.rlap.rlap import RLAP
 
 
 class SingleObjectivePlanning(RLAP):
-    """RLAP-SOP (paper Algorithm 1): a GA maximising ``sum_i w_i R_i(s, a)`` over the reward model."""
+    """RLAP-SOP (paper Algorithm 1): a GA maximising ``sum_i w_i R_i(s, a)`` over the reward model.
 
-    def _make_planner(self) -> SingleObjectivePlanner:
-        return make_sop_planner(
-            self.planner_backend,
+    The planner is built with ``action_dim``, ``population_size``, ``n_generations`` and ``objective_weights``
+    (a :class:`sb3_rlap.planners.SingleObjectivePlanner`'s arguments), by ``planner_class`` if given.
+    """
+
+    def _make_planner(self) -> Planner:
+        return self._build_planner(
+            SOP_PLANNERS,
             action_dim=self.action_space.shape[0],  # type: ignore[index]
             population_size=self.population_size,
             n_generations=self.n_generations,
-            objective_weights=self.objective_weights,  # type: ignore[arg-type]
+            objective_weights=self.objective_weights,
         )
+
+    def _optimised_objectives(self) -> tuple[list[int], str]:
+        weights = np.asarray(self.objective_weights)
+        return [int(j) for j in np.flatnonzero(weights)], "give it the weight 0 in objective_weights"
 
 
 class MultiObjectivePlanning(RLAP):
     """RLAP-MOP (paper Algorithm 2): NSGA-II maximising every planning objective, then a selection rule.
+
+    The planner is built with ``action_dim``, ``population_size``, ``n_generations``, ``planning_objectives``,
+    ``primary_objective``, ``n_candidates``, ``selection`` and ``objective_weights`` (a
+    :class:`sb3_rlap.planners.MultiObjectivePlanner`'s arguments), by ``planner_class`` if given.
 
     :param planning_objectives: indices of the objectives NSGA-II maximises (``None``: all)
     :param primary_objective: index of the primary objective (of the selection rules)
@@ -30,11 +47,14 @@ class MultiObjectivePlanning(RLAP):
     :param selection: how the executed action is chosen from the final population, one of
         ``"q_then_primary"`` (paper default), ``"q"``, ``"aggregate"``, ``"primary"``, ``"knee"``
         (see :func:`sb3_rlap.planners.selection.select_candidates`)
+    :param kwargs: the arguments of :class:`sb3_rlap.rlap.RLAP` and of the SB3 algorithm
     """
 
     def __init__(
         self,
-        *args: Any,
+        policy: str | type[RewardModelPolicy],
+        env: GymEnv | str,
+        *,
         planning_objectives: list[int] | None = None,
         primary_objective: int = 0,
         n_candidates: int = 5,
@@ -42,7 +62,7 @@ class MultiObjectivePlanning(RLAP):
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        super().__init__(*args, _init_setup_model=False, **kwargs)
+        super().__init__(policy, env, _init_setup_model=False, **kwargs)
         self.planning_objectives = None if planning_objectives is None else [int(i) for i in planning_objectives]
         self.primary_objective = primary_objective
         self.n_candidates = n_candidates
@@ -50,18 +70,22 @@ class MultiObjectivePlanning(RLAP):
         if _init_setup_model:
             self._setup_model()
 
-    def _make_planner(self) -> MultiObjectivePlanner:
+    def _all_planning_objectives(self) -> list[int]:
         assert self.reward_dim is not None
-        return make_mop_planner(
-            self.planner_backend,
+        return list(range(self.reward_dim)) if self.planning_objectives is None else self.planning_objectives
+
+    def _make_planner(self) -> Planner:
+        return self._build_planner(
+            MOP_PLANNERS,
             action_dim=self.action_space.shape[0],  # type: ignore[index]
             population_size=self.population_size,
             n_generations=self.n_generations,
-            planning_objectives=list(range(self.reward_dim))
-            if self.planning_objectives is None
-            else self.planning_objectives,
+            planning_objectives=self._all_planning_objectives(),
             primary_objective=self.primary_objective,
             n_candidates=self.n_candidates,
             selection=self.selection,
             objective_weights=self.objective_weights,
         )
+
+    def _optimised_objectives(self) -> tuple[list[int], str]:
+        return self._all_planning_objectives(), "leave it out of planning_objectives"

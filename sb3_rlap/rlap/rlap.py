@@ -16,6 +16,8 @@ which planner plans, in :mod:`sb3_rlap.rlap.planning` (SOP, MOP).
 
 from __future__ import annotations
 
+from abc import abstractmethod
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -26,11 +28,12 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
 from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer
+from sb3_rlap.common.composition import check_mixins_first
 from sb3_rlap.common.danger_region import DangerRegion, FeatureFunction
 from sb3_rlap.common.env_util import scalarize_mo_env
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import validate_reward_transform
-from sb3_rlap.planners import Planner, PlanningModel
+from sb3_rlap.planners import Planner, PlanningModel, backend_planner
 from sb3_rlap.rlap.decision import DecisionModule, resolve_guards
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
@@ -39,9 +42,14 @@ from sb3_rlap.rlap.reward_learning import RewardLearning
 class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate):
     """Additional planning near the state bounds, for an SB3 off-policy actor-critic (a mixin).
 
-    Arguments are those of the SB3 base algorithm (``learning_rate`` is the critic's) plus:
+    An RLAP class lists its bases as the planner side (:class:`~sb3_rlap.rlap.SingleObjectivePlanning`,
+    :class:`~sb3_rlap.rlap.MultiObjectivePlanning`: :meth:`_make_planner`), the base side
+    (:class:`~sb3_rlap.rlap.TD3Updates`, :class:`~sb3_rlap.rlap.SACUpdates`: ``train()`` and
+    :meth:`_planning_q_value`), then the SB3 algorithm (``DDPG``, ``TD3``, ``SAC``); another order fails where
+    the class is defined. Its arguments are the SB3 algorithm's (``learning_rate`` is the critic's),
+    ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`), the
+    planner side's, and these, documented here once for every RLAP class:
 
-    :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``)
     :param state_bounds: ``(2, obs_dim)`` low/high bounds of the state, ``+-inf`` for unbounded
         dimensions; as in the paper they need not end the episode (a velocity bound may only start
         planning); ``None`` reads the env's ``state_bounds`` attribute
@@ -58,7 +66,11 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param msd_coef_growth: ``lambda <- lambda * (1 + msd_coef_growth)`` per finished episode
         (the paper's ``lambda_c``: 1e-3 for the cart-pole, 3e-4 for palpation)
     :param planned_batch_size: ``H``, the number of newest planned pairs in the MSD term
-    :param planner_backend: ``"pymoo"`` (the default) or ``"torch"``
+    :param planner_backend: ``"pymoo"`` (the default) or ``"torch"`` (:data:`sb3_rlap.planners.MOP_PLANNERS`,
+        :data:`~sb3_rlap.planners.SOP_PLANNERS`)
+    :param planner_class: a :class:`~sb3_rlap.planners.Planner` subclass, or a function returning a planner
+        (``functools.partial(MyPlanner, ...)``), built with the planner side's arguments in place of
+        ``planner_backend``'s class (see "Adding a planner" in ``docs/design.md``)
     :param reward_transform: what each objective of the reward model is fitted to: ``"auto"`` (log r where
         an objective is declared ``>= 0`` and its rewards before the first fit are all ``> 0``, standardised
         targets elsewhere), ``"log"``, ``"standardize"``, ``"none"`` (the paper's) or ``"sigmoid"``, for all
@@ -84,10 +96,18 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
         the current critic rates no higher than the actor's own action at that state
+    :param kwargs: the SB3 algorithm's other arguments and ``actor_learning_rate``
     """
 
     policy: Any  # the base's policy with RewardModelPolicy mixed in
     replay_buffer: VectorRewardReplayBuffer
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        check_mixins_first(
+            cls, RLAP, "the planner side, the base side, the SB3 algorithm: RLAP_MOP(MultiObjectivePlanning, "
+            "TD3Updates, DDPG)"
+        )
 
     def __init__(
         self,
@@ -107,6 +127,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         msd_coef_growth: float = 1e-3,
         planned_batch_size: int = 64,
         planner_backend: str = "pymoo",
+        planner_class: Callable[..., Planner] | None = None,
         reward_transform: str | list[str] = "auto",
         reward_learning_rate: float | None = None,
         warm_start: bool = False,
@@ -147,6 +168,10 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             plan_acceptance=plan_acceptance,
             imitation_filter=imitation_filter,
         )
+        if planner_class is not None and not callable(planner_class):
+            raise TypeError(
+                f"planner_class must be a Planner subclass or a function returning a planner, got {planner_class!r}"
+            )
         if msd_coef < 0 or msd_coef_growth <= -1:
             raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
         # Copies: the caller's dicts stay as they were (and can be reused for another model).
@@ -182,6 +207,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.msd_coef_growth = msd_coef_growth
         self.planned_batch_size = planned_batch_size
         self.planner_backend = planner_backend
+        self.planner_class = planner_class
         self.reward_transform = validate_reward_transform(reward_transform)
         self.warm_start = warm_start
         self.planning = planning
@@ -280,13 +306,28 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         )
         self._imitated_fraction = []
 
+    # ------------------------------------------------------------------------------------------ hooks
+    @abstractmethod
     def _make_planner(self) -> Planner:
-        """The variant's planner (SOP: GA on the weighted sum; MOP: NSGA-II and a selection rule)."""
-        raise NotImplementedError
+        """The planner side's planner (SOP: GA on the weighted sum; MOP: NSGA-II and a selection rule), built
+        with :meth:`_build_planner`."""
 
+    @abstractmethod
     def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """The critic value the planner's Q-filter ranks candidates by, shape ``(N,)``."""
-        raise NotImplementedError
+        """The base side's critic value the planner's Q-filter ranks candidates by, shape ``(N,)``."""
+
+    def _optimised_objectives(self) -> tuple[list[int], str]:
+        """The objectives the planner optimises, and how to leave one out (for the unfitted-objective warning)."""
+        assert self.reward_dim is not None
+        return list(range(self.reward_dim)), "leave it out of the planner's objectives"
+
+    def _build_planner(self, backends: Mapping[str, type[Planner]], **arguments: Any) -> Planner:
+        """``planner_class`` (else ``planner_backend``'s class among ``backends``) built with ``arguments``."""
+        factory = self.planner_class or backend_planner(self.planner_backend, backends)
+        planner = factory(**arguments)
+        if not isinstance(planner, Planner):
+            raise TypeError(f"planner_class must build a sb3_rlap.planners.Planner, got {type(planner).__name__}")
+        return planner
 
     def _excluded_save_params(self) -> list[str]:
         return [
@@ -340,6 +381,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         stats.update(self._reward_fit_stats(self._planned_steps))
         fit = self.fit_quality()
         stats.update(fit)
+        self._warn_unfitted(fit, *self._optimised_objectives())
         return stats
 
     def dump_logs(self) -> None:

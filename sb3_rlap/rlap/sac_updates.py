@@ -10,9 +10,12 @@ Two choices the paper (DDPG only) could not make:
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import torch as th
 from stable_baselines3 import SAC
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
@@ -27,7 +30,7 @@ class SACUpdates(RLAP, SAC):
     model fitted on the same minibatch, and ``lambda * MSD`` added to the actor's loss."""
 
     policy: RLAPSACPolicy
-    policy_aliases = {"MlpPolicy": RLAPSACPolicy}  # noqa: RUF012  (SB3 declares it a plain class attribute)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPSACPolicy}
 
     def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.min(th.cat(self.critic(obs, actions), dim=1), dim=1).values

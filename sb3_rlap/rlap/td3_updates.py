@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
@@ -15,11 +18,11 @@ from sb3_rlap.rlap.soft_update import SoftUpdate
 
 
 class TD3Updates(RLAP, TD3):
-    """The update of paper Algorithm 3 for SB3's ``DDPG`` (TD3 with one critic, no target noise, no
-    delay) and ``TD3``. The planner's Q-filter uses the first critic, the one the actor maximises."""
+    """The update of paper Algorithm 3 for SB3's ``DDPG`` (TD3 with one critic, no delay and target noise
+    clipped to 0) and ``TD3``. The planner's Q-filter uses the first critic, the one the actor maximises."""
 
     policy: RLAPPolicy
-    policy_aliases = {"MlpPolicy": RLAPPolicy}  # noqa: RUF012  (SB3 declares it a plain class attribute)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPPolicy}
 
     def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return self.critic.q1_forward(obs, actions).squeeze(-1)
@@ -43,11 +46,11 @@ class TD3Updates(RLAP, TD3):
             discounts = data.discounts if data.discounts is not None else self.gamma
 
             with th.no_grad():
-                next_actions = self.actor_target(data.next_observations)
-                if self.target_policy_noise > 0:  # DDPG has none: draw no random numbers for it
-                    noise = data.actions.clone().data.normal_(0, self.target_policy_noise)
-                    noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
-                    next_actions = (next_actions + noise).clamp(-1, 1)
+                # Drawn as SB3 draws it, also where it is zero: SB3's DDPG sets target_policy_noise=0.1 and
+                # target_noise_clip=0, so the noise is clipped to 0 but still takes its numbers from the torch stream.
+                noise = data.actions.clone().data.normal_(0, self.target_policy_noise)
+                noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+                next_actions = (self.actor_target(data.next_observations) + noise).clamp(-1, 1)
                 next_q = th.cat(self.critic_target(data.next_observations, next_actions), dim=1)
                 next_q, _ = th.min(next_q, dim=1, keepdim=True)
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q

@@ -2,24 +2,95 @@
 
 from __future__ import annotations
 
-from typing import TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
-from stable_baselines3.common.type_aliases import MaybeCallback
+import numpy as np
+import torch as th
+from stable_baselines3 import TD3
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
+from sb3_rlap.common.composition import constructor_arguments
+from sb3_rlap.common.danger_region import FeatureFunction
+from sb3_rlap.common.policies import RLAPPolicy
+from sb3_rlap.planners import Planner
 from sb3_rlap.rlap import MultiObjectivePlanning, TD3Updates
 
 SelfRLAP_MOP_TD3 = TypeVar("SelfRLAP_MOP_TD3", bound="RLAP_MOP_TD3")
 
 
-class RLAP_MOP_TD3(MultiObjectivePlanning, TD3Updates):
+class RLAP_MOP_TD3(MultiObjectivePlanning, TD3Updates, TD3):
     """TD3 (twin critics, delayed actor updates, target-policy smoothing) whose actions near the state
     bounds come from RLAP-MOP's planner, and whose actor also learns from them. The MSD term joins the
     actor's loss on TD3's delayed updates; the Q-filter uses the first critic, the one TD3's actor
     maximises.
 
-    Arguments: those of SB3's ``TD3``, of :class:`sb3_rlap.rlap.RLAP` and of
-    :class:`sb3_rlap.rlap.MultiObjectivePlanning`.
+    Arguments, each documented once: SB3 ``TD3``'s (``policy`` to ``device``; ``learning_rate`` is the
+    critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
+    RLAP's (``state_bounds`` to ``imitation_filter``: :class:`~sb3_rlap.rlap.RLAP`)
+    and RLAP-MOP's (``planning_objectives`` to ``selection``: :class:`~sb3_rlap.rlap.MultiObjectivePlanning`).
     """
+
+    def __init__(
+        self,
+        policy: str | type[RLAPPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        policy_delay: int = 2,
+        target_policy_noise: float = 0.2,
+        target_noise_clip: float = 0.5,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        *,
+        actor_learning_rate: float | Schedule | None = None,
+        state_bounds: np.ndarray | list | None = None,
+        danger_fraction: float = 0.8,
+        danger_features: FeatureFunction | None = None,
+        feature_bounds: np.ndarray | list | None = None,
+        reward_key: str = "vector_reward",
+        reward_dim: int | None = None,
+        objective_weights: np.ndarray | list | None = None,
+        population_size: int = 50,
+        n_generations: int = 20,
+        msd_coef: float = 1.0,
+        msd_coef_growth: float = 1e-3,
+        planned_batch_size: int = 64,
+        planner_backend: str = "pymoo",
+        planner_class: Callable[..., Planner] | None = None,
+        reward_transform: str | list[str] = "auto",
+        reward_learning_rate: float | None = None,
+        warm_start: bool = False,
+        planning: str = "paper",
+        execute_plans: bool | None = None,
+        trust_region: float | None = None,
+        plan_acceptance: str | None = None,
+        acceptance_margin: float = 0.0,
+        imitation_filter: str | None = None,
+        planning_objectives: list[int] | None = None,
+        primary_objective: int = 0,
+        n_candidates: int = 5,
+        selection: str = "q_then_primary",
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(**constructor_arguments(locals()))
 
     def learn(
         self: SelfRLAP_MOP_TD3,

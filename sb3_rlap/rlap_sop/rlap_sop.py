@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
-from typing import TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
+import numpy as np
+import torch as th
 from stable_baselines3 import DDPG
-from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
+from sb3_rlap.common.composition import constructor_arguments
+from sb3_rlap.common.danger_region import FeatureFunction
+from sb3_rlap.common.policies import RLAPPolicy
+from sb3_rlap.planners import Planner
 from sb3_rlap.rlap import SingleObjectivePlanning, TD3Updates
 
 SelfRLAP_SOP = TypeVar("SelfRLAP_SOP", bound="RLAP_SOP")
@@ -16,8 +25,61 @@ class RLAP_SOP(SingleObjectivePlanning, TD3Updates, DDPG):
     """DDPG whose actions near the state bounds come from a GA maximising ``sum_i w_i R_i(s, a)``
     over the learned reward model (``w = objective_weights``), and whose actor also learns from them.
 
-    Arguments: those of SB3's ``DDPG`` and of :class:`sb3_rlap.rlap.RLAP`.
+    Arguments, each documented once: SB3 ``DDPG``'s (``policy`` to ``device``; ``learning_rate`` is the
+    critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
+    RLAP's (``state_bounds`` to ``imitation_filter``: :class:`~sb3_rlap.rlap.RLAP`).
     """
+
+    def __init__(
+        self,
+        policy: str | type[RLAPPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        *,
+        actor_learning_rate: float | Schedule | None = None,
+        state_bounds: np.ndarray | list | None = None,
+        danger_fraction: float = 0.8,
+        danger_features: FeatureFunction | None = None,
+        feature_bounds: np.ndarray | list | None = None,
+        reward_key: str = "vector_reward",
+        reward_dim: int | None = None,
+        objective_weights: np.ndarray | list | None = None,
+        population_size: int = 50,
+        n_generations: int = 20,
+        msd_coef: float = 1.0,
+        msd_coef_growth: float = 1e-3,
+        planned_batch_size: int = 64,
+        planner_backend: str = "pymoo",
+        planner_class: Callable[..., Planner] | None = None,
+        reward_transform: str | list[str] = "auto",
+        reward_learning_rate: float | None = None,
+        warm_start: bool = False,
+        planning: str = "paper",
+        execute_plans: bool | None = None,
+        trust_region: float | None = None,
+        plan_acceptance: str | None = None,
+        acceptance_margin: float = 0.0,
+        imitation_filter: str | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(**constructor_arguments(locals()))
 
     def learn(
         self: SelfRLAP_SOP,

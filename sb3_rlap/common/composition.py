@@ -1,0 +1,45 @@
+"""How an algorithm class is put together from mixins and an SB3 algorithm: constructors that pass their
+arguments on by name, and the rule that the SB3 algorithm comes after every mixin."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+
+def constructor_arguments(frame_locals: dict[str, Any]) -> dict[str, Any]:
+    """A constructor's arguments, by name, from its ``locals()`` taken as its first statement, for
+    ``super().__init__(**constructor_arguments(locals()))``: an explicit signature passed on whole.
+
+    :param frame_locals: ``locals()`` of an ``__init__`` before it assigns anything
+    """
+    return {name: value for name, value in frame_locals.items() if name not in ("self", "__class__")}
+
+
+def check_mixins_first(cls: type, component: type, example: str) -> None:
+    """Refuse a class whose method resolution order puts an SB3 algorithm before a class of ``component``.
+
+    Such a class builds, but the SB3 algorithm's ``__init__`` then receives the component's arguments and
+    fails on the first of them (``DDPG.__init__() got an unexpected keyword argument ...``), and its methods
+    shadow the component's.
+
+    :param cls: the class being defined
+    :param component: the mixin whose subclasses and parts (its bases up to ``OffPolicyAlgorithm``) must come first
+    :param example: the rule with a correct class statement, for the message
+    :raises TypeError: with the order the bases must take
+    """
+    parts = set(component.__mro__) - set(OffPolicyAlgorithm.__mro__)
+    mro = cls.__mro__
+    ours = [i for i, klass in enumerate(mro) if klass in parts or issubclass(klass, component)]
+    theirs = [i for i, klass in enumerate(mro) if issubclass(klass, OffPolicyAlgorithm) and i not in ours]
+    if ours and theirs and theirs[0] < ours[-1]:
+        shadowed = mro[next(i for i in ours if i > theirs[0])]
+        bases = [base for base in cls.__bases__ if issubclass(base, component) or base in parts]
+        bases += [base for base in cls.__bases__ if base not in bases]
+        raise TypeError(
+            f"{cls.__name__} lists its bases so that the SB3 algorithm {mro[theirs[0]].__name__} comes before "
+            f"{shadowed.__name__}, whose arguments it would then receive. Put the SB3 algorithm after every "
+            f"{component.__name__} class: class {cls.__name__}({', '.join(base.__name__ for base in bases)}) "
+            f"({example})."
+        )
