@@ -3,7 +3,8 @@
 # (benchmarks/v1/study) and committed before these ran. Only the new default runs here; DDPG, the paper's
 # RLAP-MOP and the other baselines are the committed runs of benchmarks/v1/* (same seeds, settings, code
 # paths: the paper's algorithm is bitwise unchanged, benchmarks/fingerprints.py), compared by
-# benchmarks/v1/confirm/summarize.sh. Resumable: finished runs are kept.
+# benchmarks/v1/study/summarize.py --rows (docs/results.md). Resumable: finished runs are kept. The critic-lr setting runs last
+# (CLR_SEEDS=10 runs its first 10 seeds; a rerun with 30 adds the rest).
 #   bash benchmarks/v1/confirm/run.sh
 set -euo pipefail
 out=${CONFIRM_OUT:-benchmarks/v1/confirm}
@@ -11,11 +12,12 @@ bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-pl
 v1=sb3_rlap/MOCartPole-v1
 bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_paper
-bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
-  --critic-lr 2.5e-5 \
-  --out $out/cartpole_critic_lr_2.5e-5
 bench --env sb3_rlap/Palpation-v1 --seeds 20 --algos rlap_mop --set planner_backend=torch --set planning=guarded \
   --eval-freq 1000 \
   --out $out/palpation
 bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_td3_sac
+bench --env $v1 --seeds "${CLR_SEEDS:-30}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+  --eval-freq 600 \
+  --critic-lr 2.5e-5 \
+  --out $out/cartpole_critic_lr_2.5e-5
