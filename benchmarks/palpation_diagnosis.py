@@ -80,8 +80,8 @@ class EpisodeEnds(BaseCallback):
         return True
 
 
-def diagnose(env_id: str, algo: str, seed: int) -> dict[str, Any]:
-    overrides: dict[str, Any] = {} if algo == "ddpg" else {"planner_backend": "torch"}
+def diagnose(env_id: str, algo: str, seed: int, planning: str = "paper") -> dict[str, Any]:
+    overrides: dict[str, Any] = {} if algo == "ddpg" else {"planner_backend": "torch", "planning": planning}
     params = resolve_hyperparams([algo], env_id, overrides=overrides)[0][algo]
     env = make_env_factory(env_id, None)()
     base = env.unwrapped
@@ -116,10 +116,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default=ENV_ID)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--planning", default="paper", help="RLAP-MOP's planning preset (default: the paper's)")
     parser.add_argument("--out", default=None, help="also write the rows as JSON here")
     args = parser.parse_args()
     th.set_num_threads(1)
-    rows = [diagnose(args.env, algo, seed) for algo in ("ddpg", "rlap_mop") for seed in range(args.seeds)]
+    rows = [
+        diagnose(args.env, algo, seed, args.planning) for algo in ("ddpg", "rlap_mop") for seed in range(args.seeds)
+    ]
     print(f"{args.env}, the package's settings, 10000 training steps; failures: training episodes ended by a bound")
     print(
         "| algorithm | seed | episodes | failures | failed on | failures never in danger (of them dn) | planned | "

@@ -5,7 +5,8 @@
 # planner backend (the same NSGA-II, validated against pymoo in tests/test_torch_planner.py) so that
 # everything fits this 2-core machine's time (about 110 minutes).
 set -euo pipefail
-bench() { python -m sb3_rlap.experiments.benchmark --seeds 10 --jobs 2 "$@"; }
+# --set planning=paper: these results are the paper's algorithm (RLAP's default became planning="guarded", issue 19).
+bench() { python -m sb3_rlap.experiments.benchmark --seeds 10 --jobs 2 --set planning=paper "$@"; }
 bench --set planner_backend=torch --env sb3_rlap/MOCartPole-v0 --critic-lr 2.5e-5 --out benchmarks/cartpole_critic_lr_2.5e-5
 bench --set planner_backend=torch --env sb3_rlap/MOCartPole-v0 --actor-lr 1e-4 --out benchmarks/cartpole_actor_lr_1e-4
 bench --set planner_backend=torch --env sb3_rlap/Palpation-v0 --out benchmarks/palpation

@@ -25,13 +25,16 @@ def tiny_kwargs(**overrides):
         action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
         policy_kwargs=dict(net_arch=[16]),
         seed=0,
+        # The paper's algorithm: these tests check its mechanics (every plan executed and imitated); the default
+        # planning="guarded" is tested in tests/test_planning_guards.py.
+        planning="paper",
     )
     kwargs.update(overrides)
     return kwargs
 
 
 #: The arguments of tiny_kwargs that only RLAP takes.
-RLAP_ONLY = ("population_size", "n_generations", "planned_batch_size", "msd_coef_growth")
+RLAP_ONLY = ("population_size", "n_generations", "planned_batch_size", "msd_coef_growth", "planning")
 
 
 def tiny_base_kwargs(**overrides):

@@ -8,6 +8,7 @@ import torch as th
 
 from sb3_rlap import RLAP_MOP, RLAP_MOP_TD3
 from sb3_rlap.rlap.decision import PLANNING_PRESETS
+from sb3_rlap.rlap.imitation import conservative_q
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 
@@ -76,7 +77,7 @@ def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(imitation_filter="q"))
     obs = th.zeros(2, 4)
     planned, actor = th.tensor([[0.5], [-0.5]]), th.tensor([[0.0], [0.0]])
-    q = model._conservative_q(obs, planned) > model._conservative_q(obs, actor)
+    q = conservative_q(model.critic, obs, planned) > conservative_q(model.critic, obs, actor)
     term, _ = model._msd_term(actor, obs, planned)
     expected = model.current_msd_coef * ((actor - planned) ** 2).sum(dim=1).mul(q).mean()
     assert th.isclose(term, expected)
@@ -89,7 +90,18 @@ def test_the_conservative_q_is_the_minimum_over_the_critics() -> None:
     model = RLAP_MOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs())
     obs, actions = th.randn(5, 4), th.rand(5, 1) * 2 - 1
     both = th.cat(model.critic(obs, actions), dim=1)
-    assert th.equal(model._conservative_q(obs, actions), both.min(dim=1).values)
+    assert th.equal(conservative_q(model.critic, obs, actions), both.min(dim=1).values)
+
+
+def test_the_default_is_guarded_and_plans() -> None:
+    kwargs = {key: value for key, value in tiny_kwargs().items() if key != "planning"}
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs)
+    assert model.planning == "guarded" and model.plan_acceptance == "q" and model.imitation_filter == "q"
+    recorder = Recorder(model)
+    model.plan_listener = recorder
+    model.learn(300)
+    accepted = np.array(recorder.accepted)
+    assert len(accepted) and model.total_planned_steps == accepted.sum()
 
 
 def test_presets_and_their_overrides() -> None:

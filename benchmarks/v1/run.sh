@@ -4,7 +4,8 @@
 # Torch planner backend throughout (the same NSGA-II and GA as pymoo's, tests/test_torch_planner.py), so
 # that 30 seeds fit this 2-core machine; every run is also evaluated with planning at inference.
 set -euo pipefail
-bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --eval-freq 600 "$@"; }
+# --set planning=paper: these results are the paper's algorithm (RLAP's default became planning="guarded", issue 19).
+bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --eval-freq 600 --set planning=paper "$@"; }
 v1=sb3_rlap/MOCartPole-v1
 bench --env $v1 --seeds 30 --set planner_backend=torch --out benchmarks/v1/cartpole_paper
 # RLAP-MOP on TD3 and SAC against SB3's own (issue 13); their YAML entries use the torch planner.

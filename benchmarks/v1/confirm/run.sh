@@ -4,7 +4,7 @@
 # RLAP-MOP and the other baselines are the committed runs of benchmarks/v1/* (same seeds, settings, code
 # paths: the paper's algorithm is bitwise unchanged, benchmarks/fingerprints.py), compared by
 # benchmarks/v1/study/summarize.py --rows (docs/results.md). Resumable: finished runs are kept. The critic-lr setting runs last
-# (CLR_SEEDS=10 runs its first 10 seeds; a rerun with 30 adds the rest).
+# (CLR_SEEDS=10 runs its first 10 seeds, PALP_SEEDS=10 palpation's; a rerun with 30 and 20 adds the rest).
 #   bash benchmarks/v1/confirm/run.sh
 set -euo pipefail
 out=${CONFIRM_OUT:-benchmarks/v1/confirm}
@@ -12,7 +12,7 @@ bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-pl
 v1=sb3_rlap/MOCartPole-v1
 bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_paper
-bench --env sb3_rlap/Palpation-v1 --seeds 20 --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
   --eval-freq 1000 \
   --out $out/palpation
 bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
