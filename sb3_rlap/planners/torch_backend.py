@@ -322,7 +322,7 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
     """RLAP-MOP's planner as batched NSGA-II on torch tensors (see the module docstring).
 
     :param max_fronts: fronts ranked exactly per generation, one matrix-vector product each
-    (other parameters: :class:`MultiObjectivePlanner`)
+        (other parameters: :class:`MultiObjectivePlanner`)
     """
 
     def __init__(self, *args: Any, max_fronts: int = MAX_FRONTS, **kwargs: Any) -> None:
