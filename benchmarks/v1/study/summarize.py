@@ -84,12 +84,15 @@ def named_rows(specs: list[str]) -> dict[str, dict[str, dict[str, float]]]:
 def table(records: dict[str, dict[str, dict[str, float]]], reference: str, base: str) -> str:
     base_er = column(records[base], "ER") if base in records else None
     ref_er = column(records[reference], "ER") if reference in records else None
-    head = ["variant", "seeds", "ER", "SR", "failures / 1000", "planned %", *[label for _, label in AUDIT]]
+    head = ["variant", "seeds", "ER", "SR", "ER, SR with planning", "failures / 1000", "planned %"]
+    head += [label for _, label in AUDIT]
     head += [f"p / d vs {base}", f"p / d vs {reference}"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, rec in records.items():
         er = column(rec, "ER")
-        row = [name, str(len(rec)), fmt(er), fmt(column(rec, "SR")), fmt(column(rec, "failures_per_1000_steps"))]
+        row = [name, str(len(rec)), fmt(er), fmt(column(rec, "SR"))]
+        row.append(f"{fmt(column(rec, 'ER_plan'))}, {fmt(column(rec, 'SR_plan'))}")
+        row.append(fmt(column(rec, "failures_per_1000_steps")))
         row.append(fmt(100 * column(rec, "planned_fraction"), 2))
         row += [fmt(column(rec, key), 2) for key, _ in AUDIT]
         row.append("—" if name == base else compare(er, base_er))
@@ -104,8 +107,12 @@ def main() -> None:
     parser.add_argument("--reference", default="paper", help="the folder of the paper's RLAP-MOP")
     parser.add_argument("--base", default="ddpg", help="the folder of the base algorithm")
     parser.add_argument("--rows", nargs="+", metavar="LABEL=FOLDER[:ALGO]", help="these rows instead of --root's")
+    parser.add_argument("--common-seeds", action="store_true", help="keep only the seeds every row has")
     args = parser.parse_args()
     records = named_rows(args.rows) if args.rows else study_rows(args.root, args.reference, args.base)
+    if args.common_seeds:
+        common = set.intersection(*(set(rec) for rec in records.values()))
+        records = {name: {seed: r for seed, r in rec.items() if seed in common} for name, rec in records.items()}
     print(table(records, args.reference, args.base))
 
 
