@@ -45,7 +45,7 @@ def per_seed(folder: str, algo: str | None = None) -> dict[str, dict[str, float]
 
 
 def column(records: dict[str, dict[str, float]], key: str) -> np.ndarray:
-    return np.array([float(r.get(key, np.nan)) for r in records.values()], dtype=float)
+    return np.array([np.nan if r.get(key) is None else float(r[key]) for r in records.values()], dtype=float)
 
 
 def fmt(values: np.ndarray, digits: int = 3) -> str:
