@@ -93,10 +93,12 @@ def test_the_conservative_q_is_the_minimum_over_the_critics() -> None:
     assert th.equal(conservative_q(model.critic, obs, actions), both.min(dim=1).values)
 
 
-def test_the_default_is_guarded_and_plans() -> None:
+def test_the_default_is_the_paper_and_guarded_plans() -> None:
     kwargs = {key: value for key, value in tiny_kwargs().items() if key != "planning"}
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs)
-    assert model.planning == "guarded" and model.plan_acceptance == "q" and model.imitation_filter == "q"
+    default = RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs)
+    assert default.planning == "paper" and default.plan_acceptance == "always" and default.imitation_filter == "none"
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, planning="guarded", **kwargs)
+    assert model.plan_acceptance == "q" and model.imitation_filter == "q"
     recorder = Recorder(model)
     model.plan_listener = recorder
     model.learn(300)

@@ -21,12 +21,15 @@ from sb3_rlap.rlap.imitation import conservative_q
 
 #: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
 #: imitated; ``"guarded"`` executes, stores and imitates a plan only where the critic prefers it to the policy's
-#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both. The other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``,
-#: ``imitation_filter``) default to the preset's values and override them one by one.
+#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both. The other
+#: arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``, ``imitation_filter``)
+#: default to the preset's values and override them one by one.
 PLANNING_PRESETS: dict[str, dict[str, Any]] = {
     "paper": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="always", imitation_filter="none"),
     # Chosen on the tuning seeds of issue 19's study (benchmarks/v1/study, docs/results.md): a plan is executed
     # and stored only where the critic prefers it to the policy's own action, and imitated only while it does.
+    # Not the default: on the report seeds it removed the harm where the base learns, and the help where the
+    # critic does not (Palpation-v1), one of the targets it had to meet.
     "guarded": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="q", imitation_filter="q"),
 }
 

@@ -83,10 +83,11 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         vectorised function ``obs (n, obs_dim) -> (n, k)`` (``None`` reads the env's ``danger_features``
         attribute): a state is in danger when a feature is beyond ``danger_fraction`` of its bound
     :param feature_bounds: ``(2, k)`` low/high of the features (``None``: the env's ``feature_bounds``)
-    :param planning: the preset of the four guard arguments below: ``"guarded"`` (the default, chosen on
-        tuning seeds: a plan is executed, stored and imitated only where the critic prefers it to the policy's
-        own action) or ``"paper"`` (Pan et al.: every plan executed and imitated); each argument given
-        explicitly overrides its preset value (``docs/design.md``)
+    :param planning: the preset of the four guard arguments below: ``"paper"`` (the default, Pan et al.:
+        every plan executed and imitated) or ``"guarded"`` (a plan is executed, stored and imitated only where
+        the critic prefers it to the policy's own action: no harm where the base learns its task, and no help
+        where its critic does not learn; ``docs/results.md``); each argument given explicitly overrides its
+        preset value (``docs/design.md``)
     :param execute_plans: execute the planned action in the dangerous region (the paper); ``False``
         plans and stores the pairs for the MSD term but executes the base's own exploratory action
     :param trust_region: ``delta``: clip each planned action to ``pi(s) +- delta`` in the scaled action box
@@ -107,8 +108,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         check_mixins_first(
-            cls, RLAP, "the planner side, the base side, the SB3 algorithm: RLAP_MOP(MultiObjectivePlanning, "
-            "TD3Updates, DDPG)"
+            cls,
+            RLAP,
+            "the planner side, the base side, the SB3 algorithm: RLAP_MOP(MultiObjectivePlanning, TD3Updates, DDPG)",
         )
 
     def __init__(
@@ -133,7 +135,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         reward_transform: str | list[str] = "auto",
         reward_learning_rate: float | None = None,
         warm_start: bool = False,
-        planning: str = "guarded",
+        planning: str = "paper",
         execute_plans: bool | None = None,
         trust_region: float | None = None,
         plan_acceptance: str | None = None,

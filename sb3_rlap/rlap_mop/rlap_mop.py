@@ -73,7 +73,7 @@ class RLAP_MOP(MultiObjectivePlanning, TD3Updates, DDPG):
         reward_transform: str | list[str] = "auto",
         reward_learning_rate: float | None = None,
         warm_start: bool = False,
-        planning: str = "guarded",
+        planning: str = "paper",
         execute_plans: bool | None = None,
         trust_region: float | None = None,
         plan_acceptance: str | None = None,
