@@ -83,8 +83,14 @@ def test_plans_neither_executed_nor_imitated_leave_td3_bit_for_bit() -> None:
     """Planning itself draws only from RLAP's own streams (torch planner): TD3 with plans that are made and
     stored but neither executed nor imitated is still SB3's TD3."""
     ours = RLAP_MOP_TD3(
-        "MlpPolicy", CARTPOLE, execute_plans=False, msd_coef=0.0, planner_backend="torch", population_size=8,
-        n_generations=2, **_base_kwargs(TD3)
+        "MlpPolicy",
+        CARTPOLE,
+        execute_plans=False,
+        msd_coef=0.0,
+        planner_backend="torch",
+        population_size=8,
+        n_generations=2,
+        **_base_kwargs(TD3),
     )
     theirs = TD3("MlpPolicy", CARTPOLE, **_base_kwargs(TD3))
     _assert_bitwise_equal(_trained(ours), _trained(theirs))
