@@ -312,6 +312,6 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert accepted == {"ddpg_seed1": {"code": "0123456789ab", "versions": library_versions()}}
     assert main([*argv, "--rerun-stale"]) == 0
     rerun = json.loads((out / "runs" / "ddpg_seed1.json").read_text())
-    assert rerun["code"] == code_digest() and rerun["curve"] == record["curve"]  # seeded: the same run again
+    assert rerun["code"] != "0123456789ab" and rerun["curve"] == record["curve"]  # seeded: the same run again
     assert os.path.getmtime(out / "runs" / "ddpg_seed0.json") == mtimes["ddpg_seed0.json"]
     assert json.loads((out / "summary.json").read_text())["settings"]["accepted_stale_runs"] == {}

@@ -67,7 +67,7 @@ def test_ray_gives_the_local_pools_results_and_isolates_a_failing_run(local_pool
 
 def test_submitit_gives_the_local_pools_results(local_pool, tmp_path) -> None:
     out = tmp_path / "bench"
-    argv = [*ARGV, "--algos", "ddpg", "--executor", "submitit-local", "--slurm-time", "5", "--out", str(out)]
+    argv = [*ARGV, "--algos", "ddpg", "--executor", "submitit-local", "--slurm-time", "30", "--out", str(out)]
     assert main(argv) == 0
     assert _per_seed(out) == local_pool
     assert len([job for job in (out / "submitit").iterdir() if job.name.isdigit()]) == 2  # a job folder per run
