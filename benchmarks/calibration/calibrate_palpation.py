@@ -98,6 +98,8 @@ V2_CANDIDATES: dict[str, dict[str, Any]] = {
     "lat3": {"max_lateral_speed": 0.003},
     # lat3 does not reach it either (seeds 0-1): half-way between lat2 and lat3.
     "lat2.5": {"max_lateral_speed": 0.0025},
+    # lat2.5's SR (0.375 over 10 seeds) is above the band (0.07-0.27), lat3's 0 below it: half-way between.
+    "lat2.75": {"max_lateral_speed": 0.00275},
 }
 
 
