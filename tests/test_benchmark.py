@@ -150,6 +150,25 @@ def test_table_marks_against_rlap_mop() -> None:
     assert "| 0 [0, 0] - |" in robust["RLAP-SOP"]
 
 
+def test_table_has_palpation_v2s_second_success_rate() -> None:
+    """An env whose info has ``is_success_held`` gets both SR columns, each tested; others get neither."""
+    held = {"ddpg": [0.0, 0.1, 0.0, 0.1], "rlap_mop": [0.9, 0.8, 0.9, 1.0]}
+    plain = {f"{algo}_seed{seed}": _record(algo, seed, 10.0 + seed, 0.5) for algo in held for seed in range(4)}
+    records = {}
+    for name, record in plain.items():
+        algo, seed = name.split("_seed")
+        final = {**record["final"], "SR_held": held[algo][int(seed)]}
+        records[name] = {**record, "curve": [final], "final": final}
+    settings = {"env_id": ENV, "timesteps": 100, "seeds": [0, 1, 2, 3], "eval_episodes": 20, "bootstrap_reps": REPS}
+    summary = build_summary(records, ["ddpg", "rlap_mop"], [0, 1, 2, 3], settings)
+    assert summary["comparisons"]["SR_held"]["ddpg"]["mark"] == "+"
+    table = render_table(summary).split("## rliable")[0]
+    assert "| SR | p (SR) | SR held | p (SR held) |" in table
+    rows = {line.split("|")[1].strip(): line for line in table.splitlines() if line.startswith("| ")}
+    assert "| 0.05 (0.0577) + |" in rows["DDPG"]
+    assert "SR held" not in render_table(build_summary(plain, ["ddpg", "rlap_mop"], [0, 1, 2, 3], settings))
+
+
 # ------------------------------------------------------------------------------------- hyperparameters
 def test_set_goes_to_the_algorithms_that_take_it(tmp_path) -> None:
     overrides = parse_set(["n_candidates=3", "reward_transform=none", "batch_size=32", "msd_coef=0", "tau=1e-2"])

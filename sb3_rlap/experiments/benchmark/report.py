@@ -27,6 +27,8 @@ from sb3_rlap.experiments.benchmark.stats import ALPHA, compare, mean_std
 from sb3_rlap.experiments.registry import REGISTRY
 
 TESTED_METRICS = ("ER", "SR")
+# Palpation-v2's second success rate: in the force band on the last step (v0/v1's definition), where an env has it.
+HELD = "SR_held"
 # Training-time safety (the paper's motivation): episodes ended by a bound, per 1000 training steps.
 FAILURES = "failures_per_1000_steps"
 LOWER_IS_BETTER = {FAILURES}
@@ -112,7 +114,7 @@ def build_summary(
         last = lines[-1] if lines else ""
         summary["failed"].append({"run": name, "error": last, "traceback": f"runs/{name}.error.txt"})
     comparisons: dict[str, Any] = {"reference": REFERENCE_ALGO, "alpha": ALPHA}
-    for metric in (*TESTED_METRICS, FAILURES):
+    for metric in (*TESTED_METRICS, *([HELD] if HELD in metrics else []), FAILURES):
         comparisons[metric] = {}
         for algo, entry in summary["algorithms"].items():
             reference = summary["algorithms"].get(REFERENCE_OF.get(algo, ""))
@@ -179,9 +181,12 @@ def render_table(summary: dict[str, Any]) -> str:
         "significantly worse.",
         "",
     ]
+    held = HELD in comparisons
     header = ["algorithm", "runs", "ER", "p (ER)", "d (ER)", *(["ER / max"] if max_er else []), "SR", "p (SR)"]
+    if held:
+        header += ["SR held", "p (SR held)"]
     if eval_plan:
-        header += ["ER (plan)", "SR (plan)"]
+        header += ["ER (plan)", "SR (plan)", *(["SR held (plan)"] if held else [])]
     header += ["failures / 1000 steps", "p (failures)", "failures in training"]
     header.append("wall s / run")
     lines.append("| " + " | ".join(header) + " |")
@@ -191,7 +196,7 @@ def render_table(summary: dict[str, Any]) -> str:
         if not entry["seeds"]:
             lines.append("| " + " | ".join(cells + ["—"] * (len(header) - 2)) + " |")
             continue
-        for metric in TESTED_METRICS:
+        for metric in (*TESTED_METRICS, *([HELD] if held else [])):
             test = comparisons.get(metric, {}).get(algo)
             mark = f" {test['mark']}" if test and test["mark"] else ""
             cells += [mean_std_cell(entry, metric) + mark, _fmt(test["p"], ".2g") if test else "—"]
@@ -201,6 +206,7 @@ def render_table(summary: dict[str, Any]) -> str:
                     cells.append(mean_std_cell(entry, "ER_fraction"))
         if eval_plan:
             cells += [mean_std_cell(entry, f"ER{PLAN_SUFFIX}"), mean_std_cell(entry, f"SR{PLAN_SUFFIX}")]
+            cells += [mean_std_cell(entry, f"{HELD}{PLAN_SUFFIX}")] if held else []
         test = comparisons.get(FAILURES, {}).get(algo)
         mark = f" {test['mark']}" if test and test["mark"] else ""
         cells += [
@@ -216,6 +222,8 @@ def render_table(summary: dict[str, Any]) -> str:
         "(terminated, not a success), per 1000 training steps and in total; for them `+` means the RLAP-MOP "
         "failed significantly less.",
     ]
+    if held:
+        lines += ["", "SR held: the stricter success of v0/v1, in the force band on the last step (SR: reached in time)."]
     if eval_plan:
         lines += ["", "ER (plan), SR (plan): the same policy acting with RLAP's planner in the dangerous region."]
     if summary.get("failed"):
