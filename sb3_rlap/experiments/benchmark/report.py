@@ -223,7 +223,7 @@ def render_table(summary: dict[str, Any]) -> str:
         "failed significantly less.",
     ]
     if held:
-        lines += ["", "SR held: the stricter success of v0/v1, in the force band on the last step (SR: reached in time)."]
+        lines += ["", "SR held: v0/v1's stricter success, in the force band on the last step (SR: reached in time)."]
     if eval_plan:
         lines += ["", "ER (plan), SR (plan): the same policy acting with RLAP's planner in the dangerous region."]
     if summary.get("failed"):
