@@ -55,8 +55,8 @@ def test_v2_keeps_v1s_physics_and_bounds_no_raw_dimension() -> None:
     obs1, _ = v1.reset(seed=3)
     obs2, _ = v2.reset(seed=3)
     np.testing.assert_array_equal(obs1, obs2)
-    # The one calibrated constant: lateral TCP speed 2.5 mm/s (v1: 8), the normal axis unchanged.
-    np.testing.assert_allclose(v2.max_velocities[:3], [0.0025, 0.0025, 0.008])
+    # The one calibrated constant: lateral TCP speed 2.75 mm/s (v1: 8), the normal axis unchanged.
+    np.testing.assert_allclose(v2.max_velocities[:3], [0.00275, 0.00275, 0.008])
     np.testing.assert_allclose(v1.max_velocities[:3], [0.008, 0.008, 0.008])
 
 

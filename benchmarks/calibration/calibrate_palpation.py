@@ -86,8 +86,8 @@ CANDIDATES: dict[str, dict[str, Any]] = {
 
 # Palpation-v2: overrides of MOPalpationV2Env's defaults (v1's constants: bound_normal 10 mm, 0.05 rad/s).
 V2_CANDIDATES: dict[str, dict[str, Any]] = {
-    # v1's physics under the paper's success definition.
-    "v1_constants": {},
+    # v1's physics under the paper's success definition (v1's lateral speed, 8 mm/s).
+    "v1_constants": {"max_lateral_speed": None},
     # v1's DDPG never touches (9 of its 10 seeds end at F = 0, failing on dn): SR stays 0 under any success
     # definition. v1's search showed slower lateral TCP motion leads to contact (lat2_bn10_w0.05 ends at 3.8-5.5 N):
     # it and a lateral speed between it and v1's 8 mm/s.
@@ -159,6 +159,8 @@ def run(names: list[str], seeds: list[int], stage: str) -> None:
 
 
 def describe(value: Any) -> str:
+    if value is None:
+        return "v1's"
     if isinstance(value, list):
         return "cm,rad" if value == CM_RAD else "(" + ",".join(f"{v:g}" for v in value) + ")"
     return f"{value:g}"
@@ -170,7 +172,7 @@ def table() -> str:
         groups.setdefault(row["candidate"], []).append(row)
     v2 = CANDIDATES is V2_CANDIDATES
     lines = [
-        f"| candidate | constants (changed from {'v2' if v2 else 'v0'}) | seeds | SR mean (std) | ER mean (std) | "
+        f"| candidate | constants (changed from {'v1' if v2 else 'v0'}) | seeds | SR mean (std) | ER mean (std) | "
         f"failed / 20 | length |{' SR held |' if v2 else ''}",
         f"|---|---|---|---:|---:|---:|---:|{'---:|' if v2 else ''}",
     ]

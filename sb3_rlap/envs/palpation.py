@@ -600,7 +600,7 @@ class MOPalpationV2Env(MOPalpationV1Env):
 
     Registered as ``sb3_rlap/mo-palpation-v2`` (this class) and ``sb3_rlap/Palpation-v2`` (scalarised). The physics
     and rewards are v1's. One constant differs, from the DDPG-only calibration to the paper's DDPG SR under the
-    paper's success (``docs/calibration.md``): the TCP moves along the target's x and y at 2.5 mm/s
+    paper's success (``docs/calibration.md``): the TCP moves along the target's x and y at 2.75 mm/s
     (``max_lateral_speed``; v1: 8 mm/s on all three axes), along the normal still at 8 mm/s. Two other changes:
 
     - **Success is the paper's**: ``info["is_success"]`` on an episode's last step says whether the force band
@@ -620,7 +620,7 @@ class MOPalpationV2Env(MOPalpationV1Env):
     #: The columns of :meth:`danger_features`.
     FEATURES = ("force [N]", "dn [mm]", "d_alpha [deg]")
 
-    def __init__(self, max_lateral_speed: float | None = 0.0025, **kwargs: Any) -> None:
+    def __init__(self, max_lateral_speed: float | None = 0.00275, **kwargs: Any) -> None:
         super().__init__(max_lateral_speed=max_lateral_speed, **kwargs)
         self.state_bounds = np.stack([np.full(7, -np.inf), np.full(7, np.inf)])
         bounds = np.array([self.bound_force, 1e3 * self.bound_normal, math.degrees(self.bound_angle)])
