@@ -15,7 +15,7 @@ of the paper's system in ``sb3_rlap.envs.palpation``, with the constants closest
 2. runs ``model.predict(obs, deterministic=True)`` and ``model.predict(obs, deterministic=True, plan=True)`` from
    each ``d_begin`` on the same seeded start states (env seeds ``10000 + i``; the planner's RNG is reseeded with the
    same seed at every episode start, so each planned episode is reproducible on its own);
-3. prints the table (success rate, mean final ``|F - Fd|``, ER = discounted return with gamma = 0.99 as in SPEC §2,
+3. prints the table (success rate, mean final ``|F - Fd|``, ER = discounted return, gamma 0.99, as in the benchmark,
    episode length, share of planned steps, and which bound the failures crossed) and writes it to
    ``OUT/extendibility.md`` and ``OUT/extendibility.json`` (the JSON also holds every episode's trace), and draws
    ``OUT/extendibility.png``: rows policy / policy + planning, columns 15, 20, 25 mm, each panel three stacked
@@ -53,7 +53,7 @@ from sb3_rlap.planners import PLANNER_BACKENDS
 DEFAULT_ENV_ID = "sb3_rlap/Palpation-v1"
 TRAIN_D_BEGIN_MM = 15.0
 EVAL_DISTANCES_MM = (15.0, 20.0, 25.0)
-ER_GAMMA = 0.99  # SPEC section 2 (the benchmark's ER)
+ER_GAMMA = 0.99  # the benchmark's ER
 EVAL_SEED_OFFSET = 10_000  # the benchmark's start states: env seeds 10000 + i
 MODES = ((False, "policy"), (True, "policy + planning"))
 

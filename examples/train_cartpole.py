@@ -4,7 +4,7 @@ The run logs to TensorBoard (``tensorboard --logdir runs/tensorboard``; the run 
 names it, ``RLAP_MOP_1`` for RLAP-MOP: SB3's scalars, ``rollout/failures`` and the ``rlap/*`` ones:
 planned fraction, planner time, Pareto-set size, lambda, MSD and reward-model losses), shows a progress bar,
 counts the training episodes that failed, saves the model, and evaluates the deterministic policy on the 20
-seeded start states of the benchmark (SPEC section 2): ER is the discounted return (gamma 0.99),
+seeded start states of the benchmark: ER is the discounted return (gamma 0.99),
 SR the share of episodes that last 200 steps.
 
     python examples/train_cartpole.py                      # RLAP-MOP, 6000 steps, seed 0

@@ -14,7 +14,7 @@ from sb3_rlap.envs.cartpole import MOCartPoleEnv
 
 
 def pd_controller(obs: np.ndarray) -> np.ndarray:
-    """SPEC section 3's PD law F = 150 theta + 15 theta' + 20 x + 20 x' (newtons, 30 N per unit action)."""
+    """A PD law F = 150 theta + 15 theta' + 20 x + 20 x' (newtons, 30 N per unit action)."""
     theta, theta_dot, x, x_dot = obs
     return np.clip([(150 * theta + 15 * theta_dot + 20 * x + 20 * x_dot) / 30.0], -1, 1).astype(np.float32)
 

@@ -15,7 +15,7 @@ Constants from the paper (its reference [32]): ``m = 2.2 kg``, ``M = 1.3282 kg``
 ``F0 = 22.915 N/(m/s)`` (cart viscous friction), ``F1 = 0.007056 N m/(rad/s)`` (pivot friction),
 ``g = 9.81 m/s^2``.
 
-Constants the paper does not give, chosen here (SPEC section 3) so that a simple controller
+Constants the paper does not give, chosen here so that a simple controller
 balances the pole and DDPG does not find it trivial:
 
 - ``dt = 0.02 s`` (50 Hz control), RK4;
@@ -173,7 +173,7 @@ class MOCartPoleV1Env(MOCartPoleEnv):
 
     Registered as ``sb3_rlap/mo-cartpole-v1`` (this class) and ``sb3_rlap/MOCartPole-v1`` (scalarised). Only
     constructor defaults differ from :class:`MOCartPoleEnv` (v0); every argument can still be overridden.
-    The constants the paper does not give were re-chosen (issue 12, SPEC section 3, ``docs/calibration.md``,
+    The constants the paper does not give were re-chosen (issue 12, ``docs/calibration.md``,
     search script ``benchmarks/calibration/calibrate_cartpole.py``):
 
     - ``max_force = 80 N`` (v0: 30 N), ``dt = 0.01 s`` (100 Hz, RK4; v0: 0.02 s) and ``init_noise = 0.02``

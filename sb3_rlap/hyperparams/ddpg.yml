@@ -1,7 +1,7 @@
-# The paper's DDPG baseline (sb3_rlap.DDPGBaseline, registered as `ddpg` by sb3-rlap). SB3's DDPG
-# cannot take separate actor and critic learning rates, so this is RLAP's own class with planning off
-# (no planner, no MSD term, no reward-model updates): the same networks, optimiser and two learning
-# rates as the RLAP entries. `learning_rate` is the critic's, `actor_learning_rate` the actor's.
+# The paper's DDPG baseline (sb3_rlap.DDPGBaseline, registered as `ddpg` by sb3-rlap): SB3's DDPG plus a
+# separate actor learning rate, which SB3's DDPG cannot take. It shares no code with RLAP; the same networks,
+# optimiser and two learning rates as the RLAP entries. `learning_rate` is the critic's, `actor_learning_rate`
+# the actor's.
 
 # Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
 default:

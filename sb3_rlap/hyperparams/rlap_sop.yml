@@ -1,6 +1,6 @@
-# RLAP-SOP (sb3_rlap.RLAP_SOP). Paper settings (Pan et al. 2019, section 4; SPEC section 1) where the
-# paper gives them; the rest (batch size, buffer, noise, tau, generations, H) are ours, documented
-# in the README. `learning_rate` is the critic's, `actor_learning_rate` the actor's.
+# RLAP-SOP (sb3_rlap.RLAP_SOP). Paper settings (Pan et al. 2019, section 4) where the paper gives
+# them; the rest (batch size, buffer, noise, tau, generations, H) are ours (docs/design.md, "Decisions the paper leaves open").
+# `learning_rate` is the critic's, `actor_learning_rate` the actor's.
 
 # Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
 # The env needs a `state_bounds` attribute, or pass one: -params state_bounds:"[[...], [...]]".

@@ -1,4 +1,5 @@
-"""The benchmark's metrics (SPEC section 2) and the callback that measures them during training.
+"""The benchmark's metrics (``docs/results.md``, "Reproducing the paper's comparisons") and the callback that
+measures them during training.
 
 Every algorithm and seed is evaluated on the same start states: a separate eval env per episode,
 reset with seed ``EVAL_SEED_OFFSET + i``. The policy is deterministic, and evaluation leaves the
@@ -19,7 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_rlap.common.training_failures import is_failure
 
-ER_GAMMA = 0.99  # SPEC section 2: ER is discounted with 0.99 whatever the training gamma
+ER_GAMMA = 0.99  # the paper's ER is discounted with 0.99, whatever the training gamma
 EVAL_SEED_OFFSET = 10_000
 BASE_METRICS = ("ER", "SR", "return", "length")
 PLAN_SUFFIX = "_plan"
