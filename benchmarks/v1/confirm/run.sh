@@ -8,13 +8,17 @@
 #   bash benchmarks/v1/confirm/run.sh
 set -euo pipefail
 out=${CONFIRM_OUT:-benchmarks/v1/confirm}
-bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 "$@"; }
+# STALE=--accept-stale reuses the runs finished before later commits that keep `guarded` bitwise (fingerprints).
+bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 ${STALE:-} "$@"; }
 v1=sb3_rlap/MOCartPole-v1
 bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_paper
 bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
   --eval-freq 1000 \
   --out $out/palpation
+# Palpation-v2 (issue 20's calibrated task; DDPG and the paper's RLAP-MOP are benchmarks/v2/palpation).
+bench --env sb3_rlap/Palpation-v2 --seeds 20 --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+  --eval-freq 1000 --out $out/palpation_v2
 bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_td3_sac
 bench --env $v1 --seeds "${CLR_SEEDS:-30}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
