@@ -132,14 +132,19 @@ def test_planners_import_no_stable_baselines3() -> None:
 
 
 def test_import_sb3_rlap_leaves_the_experiment_side_out() -> None:
-    # (tqdm and rich are SB3's own optional imports, for its progress bar.)
-    code = (
-        "import sys, sb3_rlap; "
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'rl_zoo3', 'optuna')"
-        " or m.startswith('sb3_rlap.experiments')))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    """Nothing of the experiment side beyond what SB3 imports itself (SB3 2.7's logger imports matplotlib; tqdm
+    and rich are SB3's own optional imports, for its progress bar)."""
+
+    def loaded(module: str) -> set[str]:
+        code = (
+            f"import sys, {module}; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'rl_zoo3', 'optuna')"
+            " or m.startswith('sb3_rlap.experiments')))"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        return set(ast.literal_eval(out))
+
+    assert loaded("sb3_rlap") <= loaded("stable_baselines3")
 
 
 def test_soft_update_is_sb3_polyak_update_bit_for_bit() -> None:

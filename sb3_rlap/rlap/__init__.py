@@ -1,5 +1,5 @@
-"""RLAP's machinery (decision module, reward model, planned pairs, MSD term, lambda schedule) and the
-updates that carry it on DDPG/TD3 and SAC bases."""
+"""RLAP's machinery (the component :class:`RLAP` with its decision module, reward learner and imitation term),
+the planner sides (SOP, MOP) and the base sides (the DDPG/TD3 and SAC updates) an RLAP class is built from."""
 
 from sb3_rlap.rlap.losses import NonFiniteLossError
 from sb3_rlap.rlap.planning import MultiObjectivePlanning, SingleObjectivePlanning
