@@ -127,6 +127,8 @@ def run_episode(model: RLAP_MOP, env_id: str, d_begin_mm: float, seed: int, plan
     return {
         "seed": seed,
         "success": bool(info["is_success"]),
+        # v2's second rate, v0/v1's success (in the band on the last step); None on v0/v1, where it is "success".
+        "held": bool(info["is_success_held"]) if "is_success_held" in info else None,
         "terminated": bool(terminated),
         "failure": failure_reason(info, base) if terminated else "",
         "length": steps,
@@ -158,6 +160,7 @@ def evaluate(model: RLAP_MOP, env_id: str, distances: list[float], n_episodes: i
                 "planning": plan,
                 "mode": label,
                 "SR": float(np.mean([e["success"] for e in episodes])),
+                "SR_held": None if episodes[0]["held"] is None else float(np.mean([e["held"] for e in episodes])),
                 "final_force_error_mean": float(np.mean([e["final_force_error"] for e in episodes])),
                 "ER_mean": float(np.mean(returns)),
                 "ER_std": float(np.std(returns)),
@@ -174,16 +177,18 @@ def evaluate(model: RLAP_MOP, env_id: str, distances: list[float], n_episodes: i
 
 def format_table(cells: list[dict[str, Any]]) -> str:
     """The results as a Markdown table."""
+    held = cells[0]["SR_held"] is not None
     lines = [
-        "| d_begin [mm] | planning | SR | mean final \\|F - Fd\\| [N] | ER mean (std) | mean length | planned steps "
-        "| failures (bound crossed) |",
-        "|---:|:---|---:|---:|---:|---:|---:|:---|",
+        f"| d_begin [mm] | planning | SR |{' SR held |' if held else ''} mean final \\|F - Fd\\| [N] | ER mean (std) "
+        "| mean length | planned steps | failures (bound crossed) |",
+        f"|---:|:---|---:|{'---:|' if held else ''}---:|---:|---:|---:|:---|",
     ]
     for c in cells:
         failures = ", ".join(f"{k}: {v}" for k, v in sorted(c["failures"].items())) or "none"
         lines.append(
             f"| {c['d_begin_mm']:g} | {'yes' if c['planning'] else 'no'} | {c['SR']:.2f} "
-            f"| {c['final_force_error_mean']:.2f} | {c['ER_mean']:.2f} ({c['ER_std']:.2f}) | {c['length_mean']:.1f} "
+            + (f"| {c['SR_held']:.2f} " if held else "")
+            + f"| {c['final_force_error_mean']:.2f} | {c['ER_mean']:.2f} ({c['ER_std']:.2f}) | {c['length_mean']:.1f} "
             f"| {100 * c['planned_fraction']:.0f} % | {failures} |"
         )
     return "\n".join(lines)
@@ -338,9 +343,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         file.write(header + "\n\n")
         file.write(table + "\n\n")
         file.write(
-            "SR: success rate (|F - Fd| < 0.15 Fd on the last step, within the bounds). ER: discounted return "
-            "(gamma = 0.99). Planned steps: share of the steps in the dangerous region, where `plan=True` acts with "
-            "the planner. Failures: which bound ended the episode early.\n\n"
+            "SR: success rate, the env's `info['is_success']` (v0, v1: |F - Fd| < 0.15 Fd on the last step, within "
+            "the bounds; v2: that band reached within the bounds at some step; SR held, v2 only: v0/v1's). ER: "
+            "discounted return (gamma = 0.99). Planned steps: share of the steps in the dangerous region, where "
+            "`plan=True` acts with the planner. Failures: which bound ended the episode early.\n\n"
             f"{training}, evaluation {eval_seconds:.0f} s. Figure: `extendibility.png`.\n"
         )
     summary = {
