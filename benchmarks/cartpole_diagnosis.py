@@ -108,6 +108,10 @@ class PlannedSteps:
         actions, rows, pareto = self._plan(obs, raw_obs, policy_actions, rng, check_blind)
         region = self.model.danger_region
         beyond = np.abs(raw_obs - region.center) > region.threshold
+        if region.features is not None:  # then the bounded features (Palpation-v2's F, dn, d_alpha)
+            low, high = region.feature_bounds
+            half = self.model.danger_fraction * (high - low) / 2
+            beyond = np.hstack([beyond, np.abs(region.features(raw_obs) - (low + high) / 2) > half])
         with th.no_grad():
             o = th.as_tensor(obs, dtype=th.float32)
             q_plan = self.model._planning_q_value(o, th.as_tensor(actions, dtype=th.float32)).numpy()
@@ -162,7 +166,10 @@ def print_planned_steps(rows: list[dict[str, Any]]) -> None:
     planned = [row for row in rows if "planned_states" in row]
     if not planned:
         return
-    print("\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound):")
+    print(
+        "\nRLAP-MOP's planned steps (triggered by dim: share of planned states beyond 80 % of each bound, the state's "
+        "dimensions, then the danger features where the env has them):"
+    )
     print(
         "| seed | planned | triggered by dim | only a velocity | mean abs plan / policy | plan saturated | "
         "same sign | Q(plan) - Q(policy) | failure within 10 steps | blind share per objective |"
