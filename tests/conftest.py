@@ -25,8 +25,8 @@ def tiny_kwargs(**overrides):
         action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
         policy_kwargs=dict(net_arch=[16]),
         seed=0,
-        # The paper's algorithm: these tests check its mechanics (every plan executed and imitated); the default
-        # planning="guarded" is tested in tests/test_planning_guards.py.
+        # The paper's algorithm (the default, named so that these tests of its mechanics, every plan executed and
+        # imitated, do not depend on it); planning="guarded" is tested in tests/test_planning_guards.py.
         planning="paper",
     )
     kwargs.update(overrides)
