@@ -7,7 +7,7 @@ import pytest
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from sb3_rlap import RLAP_MOP, PlannerAuditCallback
-from sb3_rlap.common.planner_audit import summarize
+from sb3_rlap.common.planner_audit import copy_env, summarize
 
 ENV = "sb3_rlap/MOCartPole-v1"
 SMALL = dict(planner_backend="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
@@ -80,3 +80,26 @@ def test_the_audit_needs_envs_in_this_process() -> None:
     with pytest.raises(TypeError, match="DummyVecEnv"):
         model.learn(10, callback=PlannerAuditCallback())
     env.close()
+
+
+@pytest.mark.parametrize("env_id", [ENV, "InvertedPendulum-v5"])
+def test_a_copy_goes_on_from_the_same_state(env_id: str) -> None:
+    # MuJoCo's envs pickle through EzPickle, so copy.deepcopy rebuilds a fresh simulator; the audit's copy
+    # must instead continue the training env's episode: same observations, same random stream.
+    if env_id.startswith("Inverted"):
+        pytest.importorskip("mujoco")
+    import copy
+
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    push = np.full(env.action_space.shape, 0.5, dtype=np.float32)
+    for _ in range(4):
+        env.step(push)
+    duplicate, naive = copy_env(env), copy.deepcopy(env)
+    expected = [env.step(push)[0] for _ in range(3)]
+    assert all(np.array_equal(duplicate.step(push)[0], obs) for obs in expected)
+    assert np.array_equal(duplicate.reset()[0], env.reset()[0])
+    if env_id.startswith("Inverted"):  # the failure copy_env exists for: a deepcopy starts over
+        assert not np.array_equal(naive.step(push)[0], expected[0])

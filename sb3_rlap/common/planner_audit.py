@@ -1,6 +1,6 @@
 """The counterfactual planner audit: from the same states, would the policy's own action have done better?
 
-At planned states met during training, the audit copies the training env (``copy.deepcopy``) just before
+At planned states met during training, the audit copies the training env (:func:`copy_env`) just before
 the planned action is executed and replays two branches from that snapshot: (a) the plan, (b) the current
 deterministic policy's own action ``pi(s)``, each followed by the current deterministic policy for the rest
 of ``horizon`` steps. Per branch it records whether the branch failed (``terminated`` without
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from gymnasium.utils import EzPickle
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
@@ -57,6 +58,25 @@ def summarize(states: list[AuditedState]) -> dict[str, float]:
     }
 
 
+def copy_env(env: Any) -> Any:
+    """A copy of ``env`` (with its wrappers) that goes on from the same state, for replaying branches.
+
+    ``copy.deepcopy``, except for the envs in the wrapper chain that pickle through Gymnasium's ``EzPickle``
+    (MuJoCo's, Box2D's): their pickle rebuilds them from the constructor's arguments, so a deepcopy would
+    replay from a fresh simulator; their attributes (the simulator's data, the random generator) are copied
+    instead. An env that needs something else defines ``__deepcopy__``.
+    """
+    memo: dict[int, Any] = {}
+    inner = env
+    while inner is not None:
+        if isinstance(inner, EzPickle) and not hasattr(type(inner), "__deepcopy__") and id(inner) not in memo:
+            duplicate = object.__new__(type(inner))
+            memo[id(inner)] = duplicate
+            duplicate.__dict__.update(copy.deepcopy(vars(inner), memo))
+        inner = getattr(inner, "env", None)
+    return copy.deepcopy(env, memo)
+
+
 def _dummy_vec_env(env: VecEnv) -> DummyVecEnv:
     while isinstance(env, VecEnvWrapper):
         env = env.venv
@@ -73,8 +93,8 @@ class PlannerAuditCallback(BaseCallback):
     """Logs ``audit/*`` every ``audit_freq`` steps: plan against the policy's own action, from the same states.
 
     ``model.learn(n, callback=PlannerAuditCallback())`` on any RLAP model whose training envs can be copied
-    with ``copy.deepcopy`` (an env that cannot, for instance one holding a simulator handle, fails at the
-    start of training with the reason). In each window the first ``n_states`` planned states are audited;
+    by :func:`copy_env` (an env that cannot, for instance one holding a handle to an outside simulator, fails
+    at the start of training with the reason). In each window the first ``n_states`` planned states are audited;
     each costs ``2 * horizon`` env steps and policy calls on copies.
 
     :param audit_freq: environment steps per window (a row of ``audit/*`` per window with audited states)
@@ -103,11 +123,12 @@ class PlannerAuditCallback(BaseCallback):
             raise TypeError(f"PlannerAuditCallback audits an RLAP model's plans, got {type(self.model).__name__}")
         self._envs = _dummy_vec_env(self.training_env)
         try:
-            copy.deepcopy(self._envs.envs[0])
+            copy_env(self._envs.envs[0])
         except Exception as error:
             raise TypeError(
-                f"PlannerAuditCallback needs training envs that copy.deepcopy can snapshot; this one cannot "
-                f"({type(error).__name__}: {error}). Audit on a copyable simulation of the task."
+                f"PlannerAuditCallback needs training envs that it can snapshot (copy_env); this one cannot "
+                f"({type(error).__name__}: {error}). Give the env a __deepcopy__ that copies its state, or audit "
+                f"on a copyable simulation of the task."
             ) from error
         self._next_dump = self.num_timesteps + self.audit_freq
 
@@ -161,7 +182,7 @@ class PlannerAuditCallback(BaseCallback):
     def _branch(self, snapshot: Any, first_action: np.ndarray) -> tuple[bool, float]:
         """Failure within the horizon and the discounted return of ``first_action`` then the policy, on a copy."""
         model: Any = self.model
-        env = copy.deepcopy(snapshot)
+        env = copy_env(snapshot)
         action = model.policy.unscale_action(first_action[None])[0]
         total, discount = 0.0, 1.0
         for _ in range(self.horizon):
