@@ -30,3 +30,7 @@ bench --env sb3_rlap/Palpation-v1 --seeds 20 --algos ddpg rlap_sop rlap_mop --se
 python examples/palpation_extendibility.py --planner-backend torch --out benchmarks/v1/palpation_extendibility
 python benchmarks/palpation_diagnosis.py --seeds 3 --out benchmarks/v1/palpation_diagnosis.json \
   > benchmarks/v1/palpation_diagnosis_result.txt
+# InvertedPendulum-v5 with the wrapper (docs/own_env.md's settings, benchmarks/own_env/inverted_pendulum.yml),
+# 30 seeds, for issue 19's confirmation; the audit on (copy_env copies MuJoCo's simulator state).
+bench --env InvertedPendulum-v5 --seeds 30 --algos ddpg rlap_mop --hyperparams benchmarks/own_env/inverted_pendulum.yml \
+  --eval-freq 2500 --eval-episodes 10 --audit-freq 1000 --out benchmarks/v1/inverted_pendulum

@@ -21,6 +21,9 @@ bench --env sb3_rlap/Palpation-v2 --seeds 20 --algos rlap_mop --set planner_back
   --eval-freq 1000 --out $out/palpation_v2
 bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
   --out $out/cartpole_td3_sac
+# InvertedPendulum-v5 with the wrapper (DDPG and the paper's RLAP-MOP: benchmarks/v1/inverted_pendulum).
+bench --env InvertedPendulum-v5 --seeds 30 --algos rlap_mop --hyperparams benchmarks/own_env/inverted_pendulum.yml \
+  --set planning=guarded --eval-freq 2500 --eval-episodes 10 --out $out/inverted_pendulum
 bench --env $v1 --seeds "${CLR_SEEDS:-30}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
   --eval-freq 600 \
   --critic-lr 2.5e-5 \
