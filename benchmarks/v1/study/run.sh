@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # The mechanism study of issue 19 on the tuning seeds 100-109 (never the report seeds 0-29):
 # RLAP-MOP at the paper's settings on MOCartPole-v1, one change at a time, the planner audit on.
-#   bash benchmarks/v1/study/run.sh [phase]      (resumable: finished runs are kept)
+#   bash benchmarks/v1/study/run.sh [phase]      (resumable: finished runs are kept; STALE=--accept-stale reuses
+#   those of older code that trains them bitwise the same, benchmarks/fingerprints.py)
 set -euo pipefail
 SEEDS="100 101 102 103 104 105 106 107 108 109"
 v1=sb3_rlap/MOCartPole-v1
 bench() {
   out=$1; shift
-  python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-freq 600 --audit-freq 1000 --env $v1 \
+  python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-freq 600 --audit-freq 1000 ${STALE:-} --env $v1 \
     --seeds $SEEDS --out "${STUDY_OUT:-benchmarks/v1/study}/$out" "$@"
 }
 mop() { out=$1; shift; bench "$out" --algos rlap_mop --set planner_backend=torch "$@"; }
