@@ -4,6 +4,8 @@ Refactors that must leave training bitwise unchanged print the same lines before
     python benchmarks/fingerprints.py > before.txt
     # ... change ...
     python benchmarks/fingerprints.py | diff before.txt -
+The hashes also depend on the machine (the CPU kernels numpy and torch pick, e.g. with or without AVX-512) and
+the library versions: compare two commits on one machine (a worktree of the old one, run beside the new).
 """
 
 from __future__ import annotations
