@@ -38,3 +38,15 @@ if [ "$phase" = c ]; then
   mop target_sigmoid --set reward_transform=sigmoid
   mop selection_knee --set selection=knee
 fi
+# The audit's pointer (plans no better than pi(s), imitated with a growing lambda): imitation off, checked at
+# critic lr 2.5e-5 and on both palpation tasks on the same tuning seeds (phase b's DDPG and paper rows there).
+if [ "$phase" = d ]; then
+  mop imitation_off_clr --critic-lr 2.5e-5 --set msd_coef=0
+  for task in v1 v2; do
+    palp() { out=$1; shift; bench "palpation_$task/$out" --env sb3_rlap/Palpation-$task --eval-freq 1000 "$@"; }
+    palp ddpg --algos ddpg
+    palp paper --algos rlap_mop --set planner_backend=torch
+    palp imitation_off --algos rlap_mop --set planner_backend=torch --set msd_coef=0
+    palp guarded --algos rlap_mop --set planner_backend=torch --set plan_acceptance=q --set imitation_filter=q
+  done
+fi
