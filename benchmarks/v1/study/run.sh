@@ -42,11 +42,13 @@ fi
 # critic lr 2.5e-5 and on both palpation tasks on the same tuning seeds (phase b's DDPG and paper rows there).
 if [ "$phase" = d ]; then
   mop imitation_off_clr --critic-lr 2.5e-5 --set msd_coef=0
+  palp() { task=$1 out=$2; shift 2; bench "palpation_$task/$out" --env sb3_rlap/Palpation-$task --eval-freq 1000 "$@"; }
   for task in v1 v2; do
-    palp() { out=$1; shift; bench "palpation_$task/$out" --env sb3_rlap/Palpation-$task --eval-freq 1000 "$@"; }
-    palp ddpg --algos ddpg
-    palp paper --algos rlap_mop --set planner_backend=torch
-    palp imitation_off --algos rlap_mop --set planner_backend=torch --set msd_coef=0
-    palp guarded --algos rlap_mop --set planner_backend=torch --set plan_acceptance=q --set imitation_filter=q
+    palp $task ddpg --algos ddpg
+    palp $task paper --algos rlap_mop --set planner_backend=torch
+    palp $task imitation_off --algos rlap_mop --set planner_backend=torch --set msd_coef=0
+  done
+  for task in v1 v2; do
+    palp $task guarded --algos rlap_mop --set planner_backend=torch --set plan_acceptance=q --set imitation_filter=q
   done
 fi
