@@ -334,3 +334,10 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert rerun["code"] != "0123456789ab" and rerun["curve"] == record["curve"]  # seeded: the same run again
     assert os.path.getmtime(out / "runs" / "ddpg_seed0.json") == mtimes["ddpg_seed0.json"]
     assert json.loads((out / "summary.json").read_text())["settings"]["accepted_stale_runs"] == {}
+
+
+def test_the_audit_gate_needs_the_audit(tmp_path, capsys) -> None:
+    argv = ["--env", "sb3_rlap/MOCartPole-v1", "--algos", "rlap_mop", "--seeds", "1", "--out", str(tmp_path)]
+    assert main([*argv, "--audit-gate"]) == 2
+    assert "--audit-freq" in capsys.readouterr().err
+    assert not os.listdir(tmp_path)  # refused before any run

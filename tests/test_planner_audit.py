@@ -103,3 +103,37 @@ def test_a_copy_goes_on_from_the_same_state(env_id: str) -> None:
     assert np.array_equal(duplicate.reset()[0], env.reset()[0])
     if env_id.startswith("Inverted"):  # the failure copy_env exists for: a deepcopy starts over
         assert not np.array_equal(naive.step(push)[0], expected[0])
+
+
+def test_the_gate_shuts_imitation_after_a_window_where_the_plans_lose_and_opens_it_again() -> None:
+    from stable_baselines3.common.logger import configure
+
+    model = RLAP_MOP("MlpPolicy", ENV, seed=0, **SMALL)
+    callback = PlannerAuditCallback(audit_freq=100, n_states=4, horizon=1, gate_imitation=True)
+    callback.init_callback(model)
+    model.set_logger(configure(None, []))
+    model.env.reset()  # type: ignore[union-attr]
+    assert model.planned_pairs is not None
+    model.planned_pairs.add(np.zeros((1, 4), dtype=np.float32), np.ones((1, 1), dtype=np.float32))
+    assert model._planned_batch() is not None  # open at the start: the paper's imitation
+    # The falling pole of the first test: +80 N saves it, -80 N does not. A plan of -1 against pi(s) = +1 loses.
+    audit_from(model, callback, [0.299, 0.2, 0.0, 0.0], plan=-1.0, own=1.0)
+    callback._dump()
+    assert model.imitation_gated_off and model._planned_batch() is None and callback.gate_history == [0.0]
+    callback._dump()  # a window without evidence keeps the gate
+    assert model.imitation_gated_off and callback.gate_history == [0.0, 0.0]
+    audit_from(model, callback, [0.299, 0.2, 0.0, 0.0], plan=1.0, own=-1.0)
+    callback._dump()
+    assert not model.imitation_gated_off and model._planned_batch() is not None
+    assert callback.gate_history == [0.0, 0.0, 1.0]
+
+
+def test_the_gate_is_off_unless_asked_and_opens_when_training_ends() -> None:
+    model = RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL)
+    callback = PlannerAuditCallback(audit_freq=200, n_states=8, gate_imitation=True)
+    model.learn(600, callback=callback)
+    assert len(callback.gate_history) >= 2 and set(callback.gate_history) <= {0.0, 1.0}
+    assert not model.imitation_gated_off  # a later learn() without the gate imitates as the paper does
+    plain = PlannerAuditCallback(audit_freq=200)
+    RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL).learn(400, callback=plain)
+    assert plain.gate_history == []

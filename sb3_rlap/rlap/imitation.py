@@ -31,6 +31,7 @@ class Imitation(OffPolicyAlgorithm):
     current_msd_coef: float
     msd_coef_growth: float
     imitation_filter: str
+    imitation_gated_off: bool
     _msd_episodes_seen: int
     _imitated_fraction: list[float]  # per gradient step with imitation_filter='q', since the last train() log
 
@@ -42,9 +43,9 @@ class Imitation(OffPolicyAlgorithm):
 
     def _planned_batch(self) -> tuple[th.Tensor, th.Tensor] | None:
         """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none or
-        ``lambda`` is 0 (no imitation)."""
+        ``lambda`` is 0 or the planner audit has shut the gate (no imitation)."""
         assert self.planned_pairs is not None
-        if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0:
+        if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0 or self.imitation_gated_off:
             return None
         obs, actions = self.planned_pairs.pairs()
         if self._vec_normalize_env is not None:

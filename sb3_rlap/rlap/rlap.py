@@ -222,6 +222,8 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.imitation_filter = guards["imitation_filter"]
         # Called with every batch of planned states before they are executed (the planner audit's hook).
         self.plan_listener: Any = None
+        # Set by the audit with gate_imitation=True while it finds the plans no better than pi(s).
+        self.imitation_gated_off = False
         # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
         # resolved from the first rewards and how far the reward statistics have read the buffer.
         self._init_reward_learning()
@@ -348,6 +350,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             "_imitated_fraction",
             "_soft_update",
             "plan_listener",
+            "imitation_gated_off",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

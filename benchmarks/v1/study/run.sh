@@ -12,6 +12,7 @@ bench() {
     --seeds $SEEDS --out "${STUDY_OUT:-benchmarks/v1/study}/$out" "$@"
 }
 mop() { out=$1; shift; bench "$out" --algos rlap_mop --set planner_backend=torch "$@"; }
+palp() { task=$1 out=$2; shift 2; bench "palpation_$task/$out" --env sb3_rlap/Palpation-$task --eval-freq 1000 "$@"; }
 phase=${1:-a}
 if [ "$phase" = a ]; then
   bench ddpg --algos ddpg
@@ -39,16 +40,21 @@ if [ "$phase" = c ]; then
   mop selection_knee --set selection=knee
 fi
 # The audit's pointer (plans no better than pi(s), imitated with a growing lambda): imitation off, checked at
-# critic lr 2.5e-5 and on both palpation tasks on the same tuning seeds (phase b's DDPG and paper rows there).
+# critic lr 2.5e-5 and on both palpation tasks on the same tuning seeds (phase b's DDPG and paper rows there;
+# the guarded RLAP-MOP on palpation is the report seeds' table, benchmarks/v1/confirm).
 if [ "$phase" = d ]; then
   mop imitation_off_clr --critic-lr 2.5e-5 --set msd_coef=0
-  palp() { task=$1 out=$2; shift 2; bench "palpation_$task/$out" --env sb3_rlap/Palpation-$task --eval-freq 1000 "$@"; }
   for task in v1 v2; do
     palp $task ddpg --algos ddpg
     palp $task paper --algos rlap_mop --set planner_backend=torch
     palp $task imitation_off --algos rlap_mop --set planner_backend=torch --set msd_coef=0
   done
-  for task in v1 v2; do
-    palp $task guarded --algos rlap_mop --set planner_backend=torch --set plan_acceptance=q --set imitation_filter=q
-  done
+fi
+# The audit's evidence as the judge where the critic is not one: imitation gated by the audit (--audit-gate,
+# PlannerAuditCallback(gate_imitation=True)), at both settings and on both palpation tasks.
+if [ "$phase" = e ]; then
+  mop audit_gate --audit-gate
+  palp v1 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate
+  mop audit_gate_clr --critic-lr 2.5e-5 --audit-gate
+  palp v2 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate
 fi

@@ -30,6 +30,7 @@ AUDIT = (
     ("audit_policy_q", "Q π"),
     ("audit_plan_better_fraction", "plan better"),
     ("audit_critic_agreement", "critic right"),
+    ("audit_gate_open_fraction", "gate open"),
 )
 
 

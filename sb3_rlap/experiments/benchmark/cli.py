@@ -92,6 +92,12 @@ def build_parser() -> argparse.ArgumentParser:
         "its figures over the run go to each run's record (default 0: no audit)",
     )
     parser.add_argument(
+        "--audit-gate",
+        action="store_true",
+        help="the audit also gates RLAP's imitation of the plans: on after a window where plans beat the "
+        "policy's own action more often than the reverse, off after one where they did not (needs --audit-freq)",
+    )
+    parser.add_argument(
         "--jobs",
         type=int,
         default=os.cpu_count() or 1,
@@ -201,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         eval_freq = args.eval_freq or max(timesteps // 20, 1)
         if timesteps < 1 or eval_freq < 1 or args.eval_episodes < 1:
             raise ValueError("--timesteps, --eval-freq and --eval-episodes must be >= 1")
+        if args.audit_gate and args.audit_freq < 1:
+            raise ValueError("--audit-gate gates the imitation by the audit: give --audit-freq N (e.g. 1000) too")
         max_er = _max_er(args.env, args.max_er)
     except (ValueError, KeyError, OSError) as exc:
         parser.print_usage(sys.stderr)
@@ -220,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
             args.eval_plan,
             out_dir,
             args.audit_freq if issubclass(benchmark_algorithms()[algo], RLAP) else 0,  # the audit audits plans
+            args.audit_gate and issubclass(benchmark_algorithms()[algo], RLAP),
         )
         for algo in algos
         for seed in seeds
@@ -265,6 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         "eval_seed_offset": EVAL_SEED_OFFSET,
         "eval_plan": args.eval_plan,
         "audit_freq": args.audit_freq,
+        **({"audit_gate": True} if args.audit_gate else {}),
         "er_gamma": ER_GAMMA,
         "max_er": max_er,
         "bootstrap_reps": args.bootstrap_reps,

@@ -84,6 +84,7 @@ class RunSpec:
     :param eval_plan: also evaluate with planning at inference
     :param out_dir: the benchmark's output folder
     :param audit_freq: steps per window of the planner audit on RLAP runs (0: no audit)
+    :param audit_gate: the audit also gates the imitation (``PlannerAuditCallback(gate_imitation=True)``)
     """
 
     algo: str
@@ -96,6 +97,7 @@ class RunSpec:
     eval_plan: bool
     out_dir: str
     audit_freq: int = 0
+    audit_gate: bool = False
 
     @property
     def name(self) -> str:
@@ -123,6 +125,8 @@ class RunSpec:
         }
         if self.audit_freq:  # absent when off, so records written before the audit existed still match
             config["audit_freq"] = self.audit_freq
+        if self.audit_gate:
+            config["audit_gate"] = True
         return json.loads(json.dumps(config, default=str))
 
 
@@ -180,7 +184,11 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     callback = BenchmarkEvalCallback(
         make_env, spec.eval_freq, spec.eval_episodes, spec.timesteps, eval_plan=spec.eval_plan
     )
-    audit = PlannerAuditCallback(spec.audit_freq) if spec.audit_freq and isinstance(model, RLAP) else None
+    audit = (
+        PlannerAuditCallback(spec.audit_freq, gate_imitation=spec.audit_gate)
+        if spec.audit_freq and isinstance(model, RLAP)
+        else None
+    )
     model.learn(spec.timesteps, callback=callback if audit is None else CallbackList([callback, audit]))
     env.close()
     wall = time.perf_counter() - start
@@ -203,6 +211,8 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         )
     if audit is not None:
         train_stats.update({key.replace("/", "_"): value for key, value in summarize(audit.history).items()})
+        if audit.gate_history:
+            train_stats["audit_gate_open_fraction"] = float(np.mean(audit.gate_history))
     return {
         "config": spec.config(),
         "version": sb3_rlap.__version__,
