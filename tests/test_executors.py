@@ -45,7 +45,15 @@ def local_pool(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict]:
 
 @pytest.fixture
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False)
+    # Ray waits a fixed 30 s for its raylet; on a loaded 2-core machine that start can miss it, so it is retried.
+    for attempt in range(3):
+        try:
+            ray.init(num_cpus=2, include_dashboard=False)
+            break
+        except Exception as error:
+            ray.shutdown()
+            if "timed out during startup" not in str(error) or attempt == 2:
+                raise
     yield
     ray.shutdown()
 

@@ -58,3 +58,11 @@ if [ "$phase" = e ]; then
   mop audit_gate_clr --critic-lr 2.5e-5 --audit-gate
   palp v2 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate
 fi
+# Palpation-v2 with 10 more tuning seeds (110-119) for the audit gate's rule (CHOICE.md): at 10 even the paper's
+# help there is not significant.
+if [ "$phase" = f ]; then
+  more="--seeds $SEEDS 110 111 112 113 114 115 116 117 118 119"
+  palp v2 ddpg --algos ddpg $more
+  palp v2 paper --algos rlap_mop --set planner_backend=torch $more
+  palp v2 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate $more
+fi
