@@ -129,6 +129,9 @@ class PlannerAuditCallback(BaseCallback):
         self.window: list[AuditedState] = []
         #: every audited state of the run, for a summary at the end (:func:`summarize`)
         self.history: list[AuditedState] = []
+        #: per window with audited states: its last step, its ``audit/*`` figures and the critic's trust in force
+        #: during it (``critic_trust``, ``critic_trust_r2``), to compare the two
+        self.window_records: list[dict[str, float]] = []
         self._next_dump = audit_freq
         self._envs: DummyVecEnv | None = None
 
@@ -163,8 +166,19 @@ class PlannerAuditCallback(BaseCallback):
         return True
 
     def _dump(self) -> None:
-        for key, value in summarize(self.window).items():
+        figures = summarize(self.window)
+        for key, value in figures.items():
             self.logger.record(key, value)
+        if figures:
+            trust = self.model.critic_trust  # type: ignore[attr-defined]
+            self.window_records.append(
+                {
+                    "step": float(self.num_timesteps),
+                    **{key.removeprefix("audit/"): value for key, value in figures.items()},
+                    "critic_trust": trust.value,
+                    "critic_trust_r2": trust.estimates["r2"],
+                }
+            )
         if self.gate_imitation:
             plan_wins = sum(state.plan_return > state.policy_return for state in self.window)
             policy_wins = sum(state.policy_return > state.plan_return for state in self.window)

@@ -7,6 +7,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,21 +18,39 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from sb3_rlap.common.buffers import PlannedPairsBuffer
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
+from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.imitation import conservative_q
 
 #: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
 #: imitated; ``"guarded"`` executes, stores and imitates a plan only where the critic prefers it to the policy's
-#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both. The other
-#: arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``, ``imitation_filter``)
+#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both; ``"auto"`` has the
+#: guarded mode's guards, in force only while the critic is trusted (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`:
+#: it ranks the replay buffer's transitions as their realised returns do), the paper's behaviour otherwise. The
+#: other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``, ``imitation_filter``)
 #: default to the preset's values and override them one by one.
 PLANNING_PRESETS: dict[str, dict[str, Any]] = {
     "paper": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="always", imitation_filter="none"),
-    # Chosen on the tuning seeds of issue 19's study (benchmarks/v1/study, docs/results.md): a plan is executed
-    # and stored only where the critic prefers it to the policy's own action, and imitated only while it does.
-    # Not the default: on the report seeds it removed the harm where the base learns, and the help where the
-    # critic does not (Palpation-v1), one of the targets it had to meet.
     "guarded": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="q", imitation_filter="q"),
+    "auto": dict(execute_plans=True, trust_region=math.inf, plan_acceptance="q", imitation_filter="q"),
 }
+
+
+@dataclass(frozen=True)
+class Guards:
+    """The guards in force at one step: a trust region (``inf``: none), the acceptance test, the imitation filter."""
+
+    trust_region: float
+    plan_acceptance: str
+    imitation_filter: str
+
+    @property
+    def judges(self) -> bool:
+        """Whether a plan must be compared with the policy's own action before it is executed."""
+        return math.isfinite(self.trust_region) or self.plan_acceptance != "always"
+
+
+#: The guards while they are not in force (``planning="auto"`` with a critic not trusted): the paper's, none.
+NO_GUARDS = Guards(math.inf, "always", "none")
 
 
 def resolve_guards(planning: str, **guards: Any) -> dict[str, Any]:
@@ -78,7 +97,10 @@ class DecisionModule(OffPolicyAlgorithm):
     execute_plans: bool
     trust_region: float
     plan_acceptance: str
+    imitation_filter: str
     acceptance_margin: float
+    planning: str
+    critic_trust: CriticTrust
     plan_listener: Any
     planner_fallbacks: int
     total_planned_steps: int
@@ -90,6 +112,7 @@ class DecisionModule(OffPolicyAlgorithm):
         self._planner_calls = 0
         self._planner_time = 0.0
         self._pareto_total = 0
+        self._pareto_states = 0
         self._rejected_steps = 0
 
     def _decision_stats(self) -> dict[str, float]:
@@ -104,9 +127,33 @@ class DecisionModule(OffPolicyAlgorithm):
         offered = self._planned_steps + self._rejected_steps
         if self.plan_acceptance != "always" and offered:
             stats["rlap/plan_rejected_fraction"] = self._rejected_steps / offered
-        if isinstance(self.planner, MultiObjectivePlanner) and self._planned_steps:
-            stats["rlap/pareto_size"] = self._pareto_total / self._planned_steps
+        if isinstance(self.planner, MultiObjectivePlanner) and self._pareto_states:
+            stats["rlap/pareto_size"] = self._pareto_total / self._pareto_states
+        stats["rlap/critic_trust"] = self.critic_trust.value
+        stats["rlap/critic_trust_r2"] = self.critic_trust.estimates["r2"]
+        if self.planning == "auto":
+            stats["rlap/guards_in_force"] = float(self.critic_trust.trusted)
         return stats
+
+    def guards(self) -> Guards:
+        """The guards in force now: the model's own, except under ``planning="auto"`` while the critic is not
+        trusted (none: the paper's behaviour)."""
+        if self.planning == "auto" and not self.critic_trust.trusted:
+            return NO_GUARDS
+        return Guards(self.trust_region, self.plan_acceptance, self.imitation_filter)
+
+    def _estimate_critic_trust(self) -> None:
+        """Re-estimate :attr:`critic_trust` from the replay buffer (the minimum over the critics, as the guards)."""
+        normalize = self._vec_normalize_env.normalize_obs if self._vec_normalize_env is not None else None
+        self.critic_trust.update(
+            self.num_timesteps,
+            self.replay_buffer,  # type: ignore[arg-type]
+            self.gamma,
+            q_value=lambda obs, actions: conservative_q(self.critic, obs, actions),
+            policy_action=lambda obs: self.policy._predict(obs, deterministic=True),
+            to_network=(lambda obs: obs) if normalize is None else normalize,  # type: ignore[arg-type]
+            device=self.device,
+        )
 
     def _raw_obs(self, obs: np.ndarray) -> np.ndarray:
         """Observations in physical units (before VecNormalize), where the bounds are defined."""
@@ -123,15 +170,14 @@ class DecisionModule(OffPolicyAlgorithm):
     def _plan(
         self,
         obs: np.ndarray,
-        raw_obs: np.ndarray,
         policy_actions: np.ndarray,
         rng: np.random.Generator,
         check_blind: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, int]:
-        """Scaled actions for ``obs`` in danger: the planner's, or the policy's where planning fails.
+        """Scaled actions for ``obs`` in danger: the planner's, clipped to the scaled action box ``[-1, 1]`` as SB3
+        clips its own, or the policy's where planning fails (a NaN or inf plan, or reward model output).
 
         :param obs: observations as the networks see them, ``(k, obs_dim)``
-        :param raw_obs: the same, raw
         :param policy_actions: the scaled actions to fall back to, ``(k, d)``
         :param rng: the stream the search draws from
         :param check_blind: count (and warn once about) objectives the model cannot tell actions apart by
@@ -146,12 +192,14 @@ class DecisionModule(OffPolicyAlgorithm):
             with th.no_grad():
                 warm = th.as_tensor(policy_actions[finite], device=self.device) if self.warm_start else None
                 result = self.planner.plan(obs_tensor, self.planning_model, rng, warm)
-                predicted = self.reward_model(obs_tensor, th.as_tensor(result.actions, device=self.device))
+                # A planner (planner_class= is public) may return actions outside the box; NaN stays NaN.
+                plans = np.clip(np.asarray(result.actions, dtype=np.float32), -1.0, 1.0)
+                predicted = self.reward_model(obs_tensor, th.as_tensor(plans, device=self.device))
                 if check_blind:
                     self._count_blind(obs_tensor)
-            valid = np.isfinite(result.actions).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
+            valid = np.isfinite(plans).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
             rows = rows[valid]
-            actions[rows] = result.actions[valid]
+            actions[rows] = plans[valid]
             pareto_total = int(result.pareto_sizes[valid].sum())
         n_fallbacks = len(obs) - len(rows)
         if n_fallbacks:
@@ -170,6 +218,8 @@ class DecisionModule(OffPolicyAlgorithm):
     ) -> tuple[np.ndarray, np.ndarray]:
         action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
         self._decision_steps += n_envs
+        if self.critic_trust.due(self.num_timesteps):
+            self._estimate_critic_trust()
         if self.num_timesteps < learning_starts:
             return action, buffer_action
         assert self._last_obs is not None and self.planner_rng is not None and self.planned_pairs is not None
@@ -179,44 +229,58 @@ class DecisionModule(OffPolicyAlgorithm):
         if len(danger):
             start = time.perf_counter()
             planned, rows, pareto_total = self._plan(
-                obs[danger], raw_obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
+                obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
             )
-            if self.plan_listener is not None or math.isfinite(self.trust_region) or self.plan_acceptance != "always":
-                planned, rows = self._guard_plans(obs[danger], planned, rows, danger)
+            self._pareto_total += pareto_total
+            self._pareto_states += len(rows)
+            guards = self.guards()
+            if self.plan_listener is not None or guards.judges:
+                planned, rows = self._guard_plans(obs[danger], planned, rows, danger, guards)
             if self.execute_plans:
                 buffer_action[danger[rows]] = planned[rows]
                 action = self.policy.unscale_action(buffer_action)
             self._planner_time += time.perf_counter() - start
             self._planner_calls += 1 if self.planner.batched else len(danger)
-            self._pareto_total += pareto_total
             self._planned_steps += len(rows)
             self.total_planned_steps += len(rows)
             self.planned_pairs.add(raw_obs[danger][rows], planned[rows])
         return action, buffer_action
 
-    def _guard_plans(
-        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The trust region and the acceptance test applied to the plans of ``rows``; the audit told of them.
+    def _judge_plans(
+        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, guards: Guards
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``guards``' trust region and acceptance test applied to the plans of ``rows``.
 
         :param obs: the states in danger as the networks see them, ``(k, obs_dim)``
         :param planned: their scaled actions (planned in ``rows``), ``(k, d)``
         :param rows: the rows that were planned
-        :param env_indices: the envs the rows belong to
-        :return: the (clipped) actions and the rows whose plan stands
+        :param guards: the guards to apply
+        :return: the (clipped) actions, the policy's own, the critic's value of either (the minimum over the
+            critics) and, per row of ``rows``, whether its plan is accepted
         """
         obs_tensor = th.as_tensor(obs, dtype=th.float32, device=self.device)
         with th.no_grad():
             own = self.policy._predict(obs_tensor, deterministic=True).cpu().numpy()
-            if math.isfinite(self.trust_region):
+            if math.isfinite(guards.trust_region):
                 planned = planned.copy()
-                planned[rows] = np.clip(planned[rows], own[rows] - self.trust_region, own[rows] + self.trust_region)
+                planned[rows] = np.clip(planned[rows], own[rows] - guards.trust_region, own[rows] + guards.trust_region)
             q_plan = conservative_q(self.critic, obs_tensor, th.as_tensor(planned, device=self.device)).cpu().numpy()
             q_own = conservative_q(self.critic, obs_tensor, th.as_tensor(own, device=self.device)).cpu().numpy()
         accepted = np.ones(len(rows), dtype=bool)
-        if self.plan_acceptance == "q":
+        if guards.plan_acceptance == "q":
             accepted = q_plan[rows] > q_own[rows] + self.acceptance_margin
-            self._rejected_steps += int((~accepted).sum())
+        return planned, own, q_plan, q_own, accepted
+
+    def _guard_plans(
+        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray, guards: Guards
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_judge_plans` during training: the rejections counted, the audit told of the plans.
+
+        :param env_indices: the envs the rows belong to
+        :return: the (clipped) actions and the rows whose plan stands
+        """
+        planned, own, q_plan, q_own, accepted = self._judge_plans(obs, planned, rows, guards)
+        self._rejected_steps += int((~accepted).sum())
         if self.plan_listener is not None:
             self.plan_listener(env_indices[rows], planned[rows], own[rows], q_plan[rows], q_own[rows], accepted)
         return planned, rows[accepted]
@@ -228,22 +292,33 @@ class DecisionModule(OffPolicyAlgorithm):
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
         plan: bool = False,
+        guard: bool = True,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """As SB3's ``predict``; with ``plan=True`` observations in the dangerous region get the
-        planner's action instead of the policy's (the paper's Fig. 5). Observations are taken as
-        the networks see them (normalised, if the model has a ``VecNormalize``). Planning here draws
-        from its own random stream and counts nothing, so it leaves training exactly as it was."""
+        """As SB3's ``predict``; with ``plan=True`` observations in the dangerous region get the planner's action
+        instead of the policy's (the paper's Fig. 5), under the rule training follows: the model's guards in force
+        (:meth:`guards`; under ``planning="auto"`` as far as its critic is trusted now), so a rejected plan leaves
+        the policy's action. ``guard=False`` executes every plan, as the paper does. Observations are taken as the
+        networks see them (normalised, if the model has a ``VecNormalize``). Planning here draws from its own
+        random stream and counts nothing, so it leaves training exactly as it was.
+
+        :param plan: plan in the dangerous region
+        :param guard: apply the model's guards to the plans (with ``plan=True``)
+        """
         action, state = super().predict(observation, state, episode_start, deterministic)
         if not plan:
             return action, state
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
         obs = obs.reshape(-1, obs.shape[-1])
-        raw_obs = self._raw_obs(obs)
-        danger = self.danger_region(raw_obs)
-        if danger.any():
+        danger = np.flatnonzero(self.danger_region(self._raw_obs(obs)))
+        if len(danger):
             scaled = self.policy.scale_action(np.asarray(action).reshape(len(obs), -1))
-            scaled[danger], _, _ = self._plan(obs[danger], raw_obs[danger], scaled[danger], self.inference_planner_rng)
+            planned, rows, _ = self._plan(obs[danger], scaled[danger], self.inference_planner_rng)
+            guards = self.guards() if guard else NO_GUARDS
+            if guards.judges:
+                planned, _, _, _, accepted = self._judge_plans(obs[danger], planned, rows, guards)
+                rows = rows[accepted]
+            scaled[danger[rows]] = planned[rows]
             action = self.policy.unscale_action(scaled)
             action = action[0] if single else action
         return action, state

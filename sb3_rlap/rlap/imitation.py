@@ -3,6 +3,7 @@ eq. 12), its Q-filter, and the ``lambda`` schedule."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -30,8 +31,8 @@ class Imitation(OffPolicyAlgorithm):
     planned_pairs: PlannedPairsBuffer | None
     current_msd_coef: float
     msd_coef_growth: float
-    imitation_filter: str
     imitation_gated_off: bool
+    guards: Callable[[], Any]  # the decision module's guards in force (their imitation_filter)
     _msd_episodes_seen: int
     _imitated_fraction: list[float]  # per gradient step with imitation_filter='q', since the last train() log
 
@@ -55,10 +56,10 @@ class Imitation(OffPolicyAlgorithm):
     def _msd_term(
         self, actor_actions: th.Tensor, planned_obs: th.Tensor, planned_actions: th.Tensor
     ) -> tuple[th.Tensor, float]:
-        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with ``imitation_filter="q"`` the pairs
-        whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
+        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with the imitation filter ``"q"`` in force the
+        pairs whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
         squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
-        if self.imitation_filter == "q":
+        if self.guards().imitation_filter == "q":
             with th.no_grad():
                 better = conservative_q(self.critic, planned_obs, planned_actions) > conservative_q(
                     self.critic, planned_obs, actor_actions.detach()

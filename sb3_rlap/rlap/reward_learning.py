@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from scipy.stats import spearmanr
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_rlap.common.buffers import VectorRewardReplayBuffer, VectorRewardReplayBufferSamples
@@ -22,6 +21,7 @@ from sb3_rlap.common.reward_model import (
     resolve_targets,
     warn_unrepresentable,
 )
+from sb3_rlap.common.statistics import spearman
 from sb3_rlap.rlap.losses import checked
 
 #: A planned state's objective is "blind" when the model's predictions for PROBE_ACTIONS uniform actions
@@ -170,7 +170,7 @@ class RewardLearning(OffPolicyAlgorithm):
             residual = float(((truth[:, j] - predicted[:, j]) ** 2).sum())
             total = float(((truth[:, j] - truth[:, j].mean()) ** 2).sum())
             stats[f"rlap/fit_r2_obj{j}"] = 1.0 - residual / total if total > 0 else float("nan")
-            stats[f"rlap/fit_spearman_obj{j}"] = _spearman(predicted[:, j], truth[:, j])
+            stats[f"rlap/fit_spearman_obj{j}"] = spearman(predicted[:, j], truth[:, j])
         return stats
 
     def _warn_unfitted(self, fit: dict[str, float], objectives: list[int], fix: str) -> None:
@@ -256,10 +256,3 @@ class RewardLearning(OffPolicyAlgorithm):
             for j, count in enumerate(self._blind_counts):
                 stats[f"rlap/blind_fraction_obj{j}"] = float(count) / planned_steps
         return stats
-
-
-def _spearman(a: np.ndarray, b: np.ndarray) -> float:
-    """Spearman's rank correlation, NaN where either side is constant (scipy's, without its warning there)."""
-    if np.ptp(a) == 0 or np.ptp(b) == 0:
-        return float("nan")
-    return float(spearmanr(a, b).statistic)

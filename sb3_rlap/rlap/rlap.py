@@ -34,6 +34,7 @@ from sb3_rlap.common.env_util import scalarize_mo_env
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import validate_reward_transform
 from sb3_rlap.planners import Planner, PlanningModel, backend_planner
+from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.decision import DecisionModule, resolve_guards
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
@@ -84,10 +85,11 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         attribute): a state is in danger when a feature is beyond ``danger_fraction`` of its bound
     :param feature_bounds: ``(2, k)`` low/high of the features (``None``: the env's ``feature_bounds``)
     :param planning: the preset of the four guard arguments below: ``"paper"`` (the default, Pan et al.:
-        every plan executed and imitated) or ``"guarded"`` (a plan is executed, stored and imitated only where
+        every plan executed and imitated), ``"guarded"`` (a plan is executed, stored and imitated only where
         the critic prefers it to the policy's own action: no harm where the base learns its task, and no help
-        where its critic does not learn; ``docs/results.md``); each argument given explicitly overrides its
-        preset value (``docs/design.md``)
+        where its critic does not learn; ``docs/results.md``) or ``"auto"`` (the guarded mode's guards, in force
+        only while the critic is trusted, ``trust_threshold``; the paper's behaviour otherwise); each argument
+        given explicitly overrides its preset value (``docs/design.md``)
     :param execute_plans: execute the planned action in the dangerous region (the paper); ``False``
         plans and stores the pairs for the MSD term but executes the base's own exploratory action
     :param trust_region: ``delta``: clip each planned action to ``pi(s) +- delta`` in the scaled action box
@@ -99,6 +101,12 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
         the current critic rates no higher than the actor's own action at that state
+    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust, Spearman's
+        rank correlation between its ``Q(s, a)`` and the realised discounted return over the replay buffer's
+        newest transitions of completed episodes (``rlap/critic_trust``,
+        :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`), is at least this
+    :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
+    :param trust_freq: environment steps between two estimates of the critic's trust
     :param kwargs: the SB3 algorithm's other arguments and ``actor_learning_rate``
     """
 
@@ -141,6 +149,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         plan_acceptance: str | None = None,
         acceptance_margin: float = 0.0,
         imitation_filter: str | None = None,
+        trust_threshold: float = 0.5,
+        trust_window: int = 2000,
+        trust_freq: int = 1000,
         policy_kwargs: dict[str, Any] | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -220,6 +231,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.plan_acceptance = guards["plan_acceptance"]
         self.acceptance_margin = acceptance_margin
         self.imitation_filter = guards["imitation_filter"]
+        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold)
         # Called with every batch of planned states before they are executed (the planner audit's hook).
         self.plan_listener: Any = None
         # Set by the audit with gate_imitation=True while it finds the plans no better than pi(s).

@@ -28,7 +28,7 @@ class RLAP_MOP(MultiObjectivePlanning, TD3Updates, DDPG):
 
     Arguments, each documented once: SB3 ``DDPG``'s (``policy`` to ``device``; ``learning_rate`` is the
     critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
-    RLAP's (``state_bounds`` to ``imitation_filter``: :class:`~sb3_rlap.rlap.RLAP`)
+    RLAP's (``state_bounds`` to ``trust_freq``: :class:`~sb3_rlap.rlap.RLAP`)
     and RLAP-MOP's (``planning_objectives`` to ``selection``: :class:`~sb3_rlap.rlap.MultiObjectivePlanning`).
     """
 
@@ -79,6 +79,9 @@ class RLAP_MOP(MultiObjectivePlanning, TD3Updates, DDPG):
         plan_acceptance: str | None = None,
         acceptance_margin: float = 0.0,
         imitation_filter: str | None = None,
+        trust_threshold: float = 0.5,
+        trust_window: int = 2000,
+        trust_freq: int = 1000,
         planning_objectives: list[int] | None = None,
         primary_objective: int = 0,
         n_candidates: int = 5,

@@ -29,7 +29,7 @@ class RLAP_SOP_TD3(SingleObjectivePlanning, TD3Updates, TD3):
 
     Arguments, each documented once: SB3 ``TD3``'s (``policy`` to ``device``; ``learning_rate`` is the
     critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
-    RLAP's (``state_bounds`` to ``imitation_filter``: :class:`~sb3_rlap.rlap.RLAP`).
+    RLAP's (``state_bounds`` to ``trust_freq``: :class:`~sb3_rlap.rlap.RLAP`).
     """
 
     def __init__(
@@ -83,6 +83,9 @@ class RLAP_SOP_TD3(SingleObjectivePlanning, TD3Updates, TD3):
         plan_acceptance: str | None = None,
         acceptance_margin: float = 0.0,
         imitation_filter: str | None = None,
+        trust_threshold: float = 0.5,
+        trust_window: int = 2000,
+        trust_freq: int = 1000,
         _init_setup_model: bool = True,
     ) -> None:
         super().__init__(**constructor_arguments(locals()))

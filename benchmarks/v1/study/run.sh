@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The mechanism study of issue 19 on the tuning seeds 100-109 (never the report seeds 0-29):
+# The mechanism study of the planning modes on the tuning seeds 100-119 (never the report seeds 0-29):
 # RLAP-MOP at the paper's settings on MOCartPole-v1, one change at a time, the planner audit on.
 #   bash benchmarks/v1/study/run.sh [phase]      (resumable: finished runs are kept; STALE=--accept-stale reuses
 #   those of older code that trains them bitwise the same, benchmarks/fingerprints.py)
@@ -65,4 +65,24 @@ if [ "$phase" = f ]; then
   palp v2 ddpg --algos ddpg $more
   palp v2 paper --algos rlap_mop --set planner_backend=torch $more
   palp v2 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate $more
+fi
+# One default for every regime (CHOICE.md): the beside rows extended to the tuning seeds 100-119, the critic's
+# trust estimates logged beside the audit (phase g), then planning=auto (phase h).
+all="--seeds $SEEDS 110 111 112 113 114 115 116 117 118 119"
+guarded="--set plan_acceptance=q --set imitation_filter=q"
+if [ "$phase" = g ]; then
+  bench ddpg --algos ddpg $all
+  mop paper $all
+  mop accept_q_imitation_q $guarded $all
+  bench ddpg_clr --algos ddpg --critic-lr 2.5e-5 $all
+  mop paper_clr --critic-lr 2.5e-5 $all
+  mop accept_q_imitation_q_clr --critic-lr 2.5e-5 $guarded $all
+  palp v1 ddpg --algos ddpg $all
+  palp v1 paper --algos rlap_mop --set planner_backend=torch $all
+  for task in v1 v2; do palp $task guarded --algos rlap_mop --set planner_backend=torch $guarded $all; done
+fi
+if [ "$phase" = h ]; then
+  mop auto --set planning=auto $all
+  mop auto_clr --critic-lr 2.5e-5 --set planning=auto $all
+  for task in v1 v2; do palp $task auto --algos rlap_mop --set planner_backend=torch --set planning=auto $all; done
 fi

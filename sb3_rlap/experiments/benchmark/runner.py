@@ -206,6 +206,8 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
             final_msd_coef=float(model.current_msd_coef),
             planner_fallbacks=int(model.planner_fallbacks),
             reward_targets=model.reward_targets,
+            critic_trust=float(model.critic_trust.value),
+            critic_trust_r2=float(model.critic_trust.estimates["r2"]),
             # The reward model's fit on held-back transitions at the end of training (rlap/fit_*).
             **{key.removeprefix("rlap/"): value for key, value in model.fit_quality().items()},
         )
@@ -213,6 +215,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         train_stats.update({key.replace("/", "_"): value for key, value in summarize(audit.history).items()})
         if audit.gate_history:
             train_stats["audit_gate_open_fraction"] = float(np.mean(audit.gate_history))
+        train_stats["audit_windows"] = audit.window_records
     return {
         "config": spec.config(),
         "version": sb3_rlap.__version__,
