@@ -73,12 +73,14 @@ def study_rows(root: str, reference: str, base: str) -> dict[str, dict[str, dict
 
 
 def named_rows(specs: list[str]) -> dict[str, dict[str, dict[str, float]]]:
-    """``label=folder[:algo]`` specs, in their order."""
+    """``label=folder[:algo][+folder[:algo]...]`` specs, in their order (``+`` joins the seeds of several folders)."""
     rows = {}
     for spec in specs:
-        label, _, where = spec.partition("=")
-        folder, _, algo = where.partition(":")
-        rows[label] = per_seed(folder, algo or None)
+        label, _, joined = spec.partition("=")
+        rows[label] = {}
+        for where in joined.split("+"):
+            folder, _, algo = where.partition(":")
+            rows[label].update(per_seed(folder, algo or None))
     return rows
 
 
