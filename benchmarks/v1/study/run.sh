@@ -67,8 +67,8 @@ if [ "$phase" = f ]; then
   palp v2 audit_gate --algos rlap_mop --set planner_backend=torch --audit-gate $more
 fi
 # One default for every regime (CHOICE.md): the beside rows extended to the tuning seeds 110-119 (in more/, beside
-# the committed 100-109), the guarded rows of palpation on 100-119, the critic's trust estimates logged beside the
-# audit (phase g); then planning=auto on 100-119 (phase h).
+# the committed 100-109), the guarded rows of palpation on 110-119 (phase g2: 100-109), the critic's trust
+# estimates logged beside the audit (phase g); then planning=auto on 100-119 (phase h).
 more="--seeds 110 111 112 113 114 115 116 117 118 119"
 all="--seeds $SEEDS 110 111 112 113 114 115 116 117 118 119"
 guarded="--set plan_acceptance=q --set imitation_filter=q"
@@ -81,6 +81,10 @@ if [ "$phase" = g ]; then
   mop more/accept_q_imitation_q_clr --critic-lr 2.5e-5 $guarded $more
   palp v1 more/ddpg --algos ddpg $more
   palp v1 more/paper --algos rlap_mop --set planner_backend=torch $more
+  for task in v1 v2; do palp $task guarded --algos rlap_mop --set planner_backend=torch $guarded $more; done
+fi
+# The guarded rows of palpation on the rest of the tuning seeds (the same folders, resumed).
+if [ "$phase" = g2 ]; then
   for task in v1 v2; do palp $task guarded --algos rlap_mop --set planner_backend=torch $guarded $all; done
 fi
 if [ "$phase" = h ]; then
