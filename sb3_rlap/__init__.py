@@ -6,9 +6,9 @@ from sb3_rlap.envs import register_envs
 
 register_envs()
 
-from sb3_rlap.common.planner_audit import PlannerAuditCallback
 from sb3_rlap.common.training_failures import TrainingFailuresCallback
 from sb3_rlap.ddpg_baseline import DDPGBaseline
+from sb3_rlap.rlap.planner_audit import PlannerAuditCallback
 from sb3_rlap.rlap_mop import RLAP_MOP
 from sb3_rlap.rlap_mop_sac import RLAP_MOP_SAC
 from sb3_rlap.rlap_mop_td3 import RLAP_MOP_TD3

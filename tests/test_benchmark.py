@@ -284,13 +284,13 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
             assert row["training_failures"] == record["train_stats"]["training_failures"] >= 1  # 300 steps
             assert row["failures_per_1000_steps"] == pytest.approx(1000 * row["training_failures"] / 300)
             assert row["training_failures"] <= row["training_episodes"]
-    assert summary["comparisons"]["ER"]["ddpg"]["mark"] in "+=-"
+    assert summary["comparisons"]["ER"]["ddpg"]["mark"] in ("+", "=", "-")  # not "" (undefined)
     assert "d" in summary["comparisons"]["ER"]["ddpg"] and summary["comparisons"]["failures_per_1000_steps"]["ddpg"]
     assert summary["algorithms"]["rlap_mop"]["hyperparams"]["n_generations"] == 3
     assert summary["settings"]["code"] == code_digest() and summary["settings"]["executor"] == "local"
     robust = summary["rliable"]
     assert robust["bootstrap"]["reps"] == REPS and set(robust["iqm"]) == {"ddpg", "rlap_mop"}
-    assert robust["probability_of_improvement"]["ddpg"]["ER"]["verdict"] in "+=-"
+    assert robust["probability_of_improvement"]["ddpg"]["ER"]["verdict"] in ("+", "=", "-")
 
     with open(out / "curves.csv") as file:
         rows = list(csv.DictReader(file))

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import DDPG, SAC, TD3
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 
@@ -77,6 +78,35 @@ def test_rlap_without_planning_or_imitation_is_sb3_bit_for_bit(case: str, reward
     assert ours.total_planned_steps == 0
     if reward_step == "kept":  # the reward model did train alongside
         assert ours.logger.name_to_value["rlap/reward_model_loss"] > 0
+
+
+#: Where users run it: several envs (one step collects a transition from each) and several gradient steps per
+#: collection, alone and together (``gradient_steps=-1``: as many as transitions collected).
+SCALE = {
+    "n_envs_2": dict(n_envs=2),
+    "gradient_steps_3": dict(train_freq=2, gradient_steps=3),
+    "n_envs_3_gradient_steps_all": dict(n_envs=3, train_freq=2, gradient_steps=-1),
+}
+
+
+@pytest.mark.parametrize("case", ["ddpg", "td3", "sac"])
+@pytest.mark.parametrize("scale", SCALE)
+def test_parity_holds_with_several_envs_and_gradient_steps(case: str, scale: str) -> None:
+    cls, base, extra = CASES[case]
+    settings = dict(SCALE[scale])
+    n_envs = settings.pop("n_envs", 1)
+    runs = []
+    for algorithm, more in ((cls, dict(state_bounds=UNREACHED, msd_coef=0.0, planner_backend="torch")), (base, {})):
+        env = make_vec_env(CARTPOLE, n_envs=n_envs, seed=0)
+        runs.append(algorithm("MlpPolicy", env, **_base_kwargs(base), **extra, **settings, **more))
+    ours, theirs = runs
+    calls: list[int] = []  # the gradient steps of each of our train() calls
+    train = ours.train
+    ours.train = lambda gradient_steps, batch_size: calls.append(gradient_steps) or train(gradient_steps, batch_size)
+    _assert_bitwise_equal(_trained(ours), _trained(theirs))
+    assert ours.total_planned_steps == 0 and ours.n_envs == theirs.n_envs == n_envs
+    per_call = settings.get("gradient_steps", 1)
+    assert calls and set(calls) == {per_call if per_call > 0 else settings.get("train_freq", 1) * n_envs}
 
 
 def test_plans_neither_executed_nor_imitated_leave_td3_bit_for_bit() -> None:

@@ -7,7 +7,7 @@ import pytest
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from sb3_rlap import RLAP_MOP, PlannerAuditCallback
-from sb3_rlap.common.planner_audit import copy_env, summarize
+from sb3_rlap.rlap.planner_audit import copy_env, summarize
 
 ENV = "sb3_rlap/MOCartPole-v1"
 SMALL = dict(planner_backend="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
@@ -137,3 +137,85 @@ def test_the_gate_is_off_unless_asked_and_opens_when_training_ends() -> None:
     plain = PlannerAuditCallback(audit_freq=200)
     RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL).learn(400, callback=plain)
     assert plain.gate_history == []
+
+
+def test_a_monitor_log_file_is_not_copied_and_its_counters_are(tmp_path) -> None:
+    # SB3's Monitor(env, filename), what rl-zoo3 and most scripts train on, holds an open log file.
+    import gymnasium as gym
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(gym.make(ENV), str(tmp_path / "run"))
+    log = tmp_path / "run.monitor.csv"
+    env.reset(seed=0)
+    while not env.step(np.ones(1, dtype=np.float32))[2]:  # push until the pole falls: one episode logged
+        pass
+    env.reset()
+    for _ in range(3):
+        env.step(np.zeros(1, dtype=np.float32))
+    logged = log.read_text()
+    duplicate = copy_env(env)
+    assert duplicate.results_writer is None and env.results_writer is not None
+    assert duplicate.episode_returns == env.episode_returns and duplicate.rewards == env.rewards
+    assert duplicate.total_steps == env.total_steps and duplicate.t_start == env.t_start
+    while not duplicate.step(np.ones(1, dtype=np.float32))[2]:  # the copy's episode ends: counted, not written
+        pass
+    assert len(duplicate.episode_returns) == 2 and len(env.episode_returns) == 1
+    assert log.read_text() == logged
+    while not env.step(np.ones(1, dtype=np.float32))[2]:  # the original still writes its own
+        pass
+    assert len(log.read_text().splitlines()) == len(logged.splitlines()) + 1
+
+
+def zoo_model(tmp_path, **hyperparams) -> RLAP_MOP:
+    """An RLAP-MOP model on the envs rl-zoo3's ExperimentManager builds (Monitor log files, VecNormalize...)."""
+    import argparse
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_rlap.experiments.zoo import default_config_file, register_with_rl_zoo3
+
+    register_with_rl_zoo3()
+    small = dict(learning_starts=100, population_size=8, n_generations=2, planner_backend="torch")
+    experiment = ExperimentManager(
+        argparse.Namespace(),
+        "rlap_mop",
+        ENV,
+        str(tmp_path),
+        n_timesteps=300,
+        eval_freq=-1,
+        hyperparams={**small, "policy_kwargs": "dict(net_arch=[16])", **hyperparams},
+        config=default_config_file("rlap_mop", ENV),
+        seed=0,
+        verbose=0,
+        device="cpu",
+    )
+    model, _ = experiment.setup_experiment()
+    return model
+
+
+def test_the_audit_runs_on_rl_zoo3_and_make_vec_env_envs(tmp_path) -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    zoo = zoo_model(tmp_path / "zoo", normalize=True)
+    assert isinstance(zoo.env, VecNormalize) and zoo.env.venv.envs[0].results_writer is not None
+    vec = make_vec_env(ENV, n_envs=2, seed=0, monitor_dir=str(tmp_path / "monitor"))
+    made = RLAP_MOP("MlpPolicy", VecMonitor(VecNormalize(vec)), seed=0, **{**SMALL, "population_size": 8})
+    for model in (zoo, made):
+        callback = PlannerAuditCallback(audit_freq=100, n_states=4, horizon=3)
+        model.learn(300, callback=callback)
+        assert callback.history and model.total_planned_steps > 0
+
+
+def test_a_vec_wrapper_the_audit_cannot_replay_stops_training_at_its_start(tmp_path) -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    stacked_bounds = [[-1.0] * 8, [1.0] * 8]  # two stacked observations
+    for model in (
+        zoo_model(tmp_path, frame_stack=2, state_bounds=stacked_bounds),  # rl-zoo3's frame_stack: a VecFrameStack
+        RLAP_MOP("MlpPolicy", VecFrameStack(make_vec_env(ENV), 2), seed=0, state_bounds=stacked_bounds),
+    ):
+        with pytest.raises(TypeError, match=r"cannot replay VecFrameStack.*FrameStackObservation"):
+            model.learn(10, callback=PlannerAuditCallback())
+        assert model.num_timesteps == 0

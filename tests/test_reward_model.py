@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -89,10 +91,20 @@ def test_sigmoid_loss_is_smallest_at_the_reward():
 
 def test_sigmoid_trains_rlap_mop_on_the_cartpole():
     model = RLAP_MOP("MlpPolicy", CARTPOLE, reward_transform="sigmoid", **tiny_kwargs())
+    untrained = copy.deepcopy(model.reward_model)
     model.learn(300)
     assert model.total_planned_steps > 0
-    obs = th.zeros((3, 4))
-    predicted = untransform_rewards(model.reward_model(obs, th.zeros((3, 1))), "sigmoid")
+    # The sigmoid head learned the rewards of the run: its error on the transitions is well below the untrained one's.
+    buffer, n = model.replay_buffer, model.replay_buffer.size()
+    obs, actions = th.as_tensor(buffer.observations[:n, 0]), th.as_tensor(buffer.actions[:n, 0])
+    rewards = th.as_tensor(buffer.vector_rewards[:n, 0])
+    with th.no_grad():
+        error, untrained_error = (
+            (untransform_rewards(net(obs, actions), "sigmoid") - rewards).abs().mean(dim=0)
+            for net in (model.reward_model, untrained)
+        )
+    assert (error < 0.9 * untrained_error).all(), (error, untrained_error)
+    predicted = untransform_rewards(model.reward_model(th.zeros((3, 4)), th.zeros((3, 1))), "sigmoid")
     assert ((predicted > 0) & (predicted < 1)).all()
 
 

@@ -22,10 +22,16 @@ from filelock import FileLock
 
 from sb3_rlap import RLAP_MOP, DDPGBaseline
 from sb3_rlap.experiments.benchmark.settings import accepted_keys
-from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR, algorithms, benchmark_algorithms
-from sb3_rlap.experiments.registry import REGISTRY, zoo_algorithms
+from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR
+from sb3_rlap.experiments.registry import REGISTRY, algorithms, benchmark_algorithms, zoo_algorithms
 from sb3_rlap.experiments.samplers import convert_rlap_params
-from sb3_rlap.experiments.zoo import default_config_file, register_with_rl_zoo3, with_default_config
+from sb3_rlap.experiments.zoo import (
+    create_sqlite_study,
+    default_config_file,
+    prepare_study,
+    register_with_rl_zoo3,
+    with_default_config,
+)
 from sb3_rlap.rlap import RLAP
 
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
@@ -222,6 +228,67 @@ def test_two_workers_share_one_study(tmp_path: Path) -> None:
     assert optuna.get_all_study_names(storage) == ["S"]
     assert len(study.get_trials(states=(complete,))) >= 4
     assert {"population_size", "n_generations", "n_candidates", "actor_learning_rate"} <= set(study.best_params)
+
+
+def _create_when_all_are_ready(storage: str, barrier: Any, failures: Any) -> None:
+    """A worker's start: wait for the others, then create the study, as ``sb3-rlap train -optimize`` does."""
+    barrier.wait()
+    try:
+        create_sqlite_study(storage, "S")
+    except Exception as error:
+        failures.put(f"{type(error).__name__}: {error}")
+        sys.exit(1)
+
+
+def test_workers_started_at_once_on_a_fresh_sqlite_file_all_create_the_study(tmp_path: Path) -> None:
+    # Without the retry, 9 of 10 such starts lost a worker ("table studies already exists", or a duplicate
+    # alembic_version row) on the machine this was written on.
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")  # no re-import: the four reach the barrier within a second
+    for repetition in range(10):
+        storage = f"sqlite:///{tmp_path / f's{repetition}.db'}"
+        barrier, failures = context.Barrier(4), context.Queue()
+        workers = [
+            context.Process(target=_create_when_all_are_ready, args=(storage, barrier, failures)) for _ in "abcd"
+        ]
+        for worker in workers:
+            worker.start()
+        for worker in workers:
+            worker.join(timeout=120)
+        exit_codes = [worker.exitcode for worker in workers]
+        assert exit_codes == [0] * 4, f"start {repetition}: {exit_codes}, {failures.get(timeout=10)}"
+        assert optuna.get_all_study_names(storage) == ["S"]
+        assert optuna.load_study(study_name="S", storage=storage).direction == optuna.study.StudyDirection.MAXIMIZE
+
+
+def test_the_study_is_created_only_for_a_tuning_run_on_sqlite(tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 's.db'}"
+    prepare_study(["--algo", "rlap_mop", "--storage", storage, "--study-name", "S"])  # no -optimize: no study
+    assert not (tmp_path / "s.db").exists()
+    prepare_study(["-optimize", "--storage", f"{tmp_path / 'j.log'}", "--study-name", "S"])  # journal: rl-zoo3's
+    assert not (tmp_path / "j.log").exists()
+    prepare_study(["--optimize-hyperparameters", "--storage", storage, "--study-name", "S"])
+    assert optuna.get_all_study_names(storage) == ["S"]
+    prepare_study(["-optimize", "--storage", storage, "--study-name", "S"])  # a second worker loads it
+    assert optuna.get_all_study_names(storage) == ["S"]
+
+
+@pytest.mark.slow
+def test_four_tuning_workers_started_together_all_run_their_trials(tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 's.db'}"
+    base = ["--algo", "rlap_mop", "--env", CARTPOLE, "-optimize", "--n-trials", "1", "--n-timesteps", "100"]
+    base += ["--storage", storage, "--study-name", "S", "-f", str(tmp_path / "logs"), "--no-optim-plots"]
+    base += ["--num-threads", "1", "--pruner", "none", "--eval-episodes", "1", "-params", "learning_starts:200"]
+    commands = {}
+    for seed in range(4):
+        folder = tmp_path / str(seed)
+        folder.mkdir()
+        commands[f"worker{seed}"] = (_command("sb3_rlap.experiments.train", [*base, "--seed", str(seed)]), folder)
+    _run_all(commands)  # every worker exits 0
+    study = optuna.load_study(study_name="S", storage=storage)
+    assert optuna.get_all_study_names(storage) == ["S"]
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
 
 
 @pytest.mark.parametrize("algo", ALGOS)

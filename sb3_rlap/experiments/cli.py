@@ -78,7 +78,7 @@ def _entry(table: dict[str, Any], key: str, value: Any) -> Iterator[None]:
 
 
 def _zoo_command(name: str, args: list[str]) -> int:
-    from sb3_rlap.experiments.zoo import algo_and_env, register_with_rl_zoo3, with_default_config
+    from sb3_rlap.experiments.zoo import algo_and_env, prepare_study, register_with_rl_zoo3, with_default_config
     from sb3_rlap.rlap import RLAP
 
     register_with_rl_zoo3()
@@ -89,6 +89,7 @@ def _zoo_command(name: str, args: list[str]) -> int:
         from rl_zoo3.train import train as run
 
         args = with_default_config(args)
+        prepare_study(args)
     else:
         try:
             from rl_zoo3.enjoy import enjoy as run

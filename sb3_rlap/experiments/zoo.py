@@ -27,13 +27,19 @@ for algorithms, so its own tables are the only way in):
   (:mod:`sb3_rlap.experiments.samplers`) and converters;
 - the ``sb3_rlap/*`` Gymnasium envs are registered (importing ``sb3_rlap`` does that too, so
   ``--gym-packages sb3_rlap`` also works).
+
+``sb3-rlap train -optimize`` with a ``sqlite:///`` storage also creates the study before rl-zoo3 loads it
+(:func:`prepare_study`), so that workers started at once do not race to create the file's tables.
 """
 
 from __future__ import annotations
 
 import argparse
+import random
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 import yaml
 
@@ -100,6 +106,57 @@ def with_default_config(args: Sequence[str]) -> list[str]:
     return [*args, *(["--conf-file", config] if config else [])]
 
 
+# ------------------------------------------------------------------------------------ tuning storage
+#: The direction of rl-zoo3's studies (it maximises the mean evaluation reward).
+ZOO_STUDY_DIRECTION: Literal["maximize"] = "maximize"
+
+
+def create_sqlite_study(storage: str, study_name: str | None, attempts: int = 30) -> None:
+    """Create the tables of the Optuna SQLite storage ``storage`` and, with ``study_name``, that study (loaded
+    if it exists), retrying while other processes do the same.
+
+    On a fresh file, each of several workers started at once creates the tables and the schema version: all but
+    one fail (``sqlite3.OperationalError: table ... already exists``, or a duplicate ``alembic_version``; a
+    commit that finds the file locked fails as Optuna's ``StorageInternalError``). A retry finds what the first
+    one created. Once the study exists, rl-zoo3's own ``create_study`` only loads it.
+
+    :param storage: a ``sqlite:///`` URL
+    :param study_name: the study to create, or ``None``: the tables only (Optuna names a new study itself)
+    :param attempts: tries before the last error is raised
+    """
+    import optuna
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    jitter = random.Random()  # its own stream: the global one is the run's, seeded by rl-zoo3
+    for attempt in range(attempts):
+        try:
+            rdb = optuna.storages.RDBStorage(storage)
+            if study_name is not None:
+                optuna.create_study(
+                    storage=rdb, study_name=study_name, load_if_exists=True, direction=ZOO_STUDY_DIRECTION
+                )
+            return
+        except (OperationalError, IntegrityError, optuna.exceptions.StorageInternalError):
+            if attempt == attempts - 1:
+                raise
+            time.sleep(jitter.uniform(0.01, 0.1) * (1 + attempt))  # apart, so that the next try does not race
+
+
+def prepare_study(args: Sequence[str]) -> None:
+    """Before rl-zoo3 ``train`` runs on ``args``: with ``-optimize`` and a ``sqlite:///`` ``--storage``, create
+    the storage and the ``--study-name`` study (:func:`create_sqlite_study`). Other storages are left to rl-zoo3.
+
+    :param args: rl-zoo3 ``train`` arguments
+    """
+    parser = argparse.ArgumentParser(add_help=False)  # the flags as rl-zoo3's train declares them
+    parser.add_argument("-optimize", "--optimize-hyperparameters", action="store_true")
+    parser.add_argument("--storage")
+    parser.add_argument("--study-name")
+    known, _ = parser.parse_known_args(list(args))
+    if known.optimize_hyperparameters and known.storage and known.storage.startswith("sqlite:"):
+        create_sqlite_study(known.storage, known.study_name)
+
+
 # ------------------------------------------------------------------------------------ registration
 def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
     """Register the registry's algorithms (RLAP-SOP and RLAP-MOP on their bases, the DDPG baseline), their
@@ -126,4 +183,11 @@ def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
     rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER.update({name: convert_rlap_params for name in ours})
 
 
-__all__ = ["algo_and_env", "default_config_file", "register_with_rl_zoo3", "with_default_config"]
+__all__ = [
+    "algo_and_env",
+    "create_sqlite_study",
+    "default_config_file",
+    "prepare_study",
+    "register_with_rl_zoo3",
+    "with_default_config",
+]

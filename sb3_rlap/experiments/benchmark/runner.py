@@ -158,10 +158,11 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import CallbackList
 
     import sb3_rlap
-    from sb3_rlap.common.planner_audit import PlannerAuditCallback, summarize
     from sb3_rlap.experiments.benchmark.evaluation import BenchmarkEvalCallback
-    from sb3_rlap.experiments.hyperparams import benchmark_algorithms, model_kwargs
+    from sb3_rlap.experiments.hyperparams import model_kwargs
+    from sb3_rlap.experiments.registry import benchmark_algorithms
     from sb3_rlap.rlap import RLAP
+    from sb3_rlap.rlap.planner_audit import PlannerAuditCallback, summarize
 
     start = time.perf_counter()
     make_env = make_env_factory(spec.env_id, None)

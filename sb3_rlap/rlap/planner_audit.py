@@ -20,7 +20,15 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import EzPickle
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
+
+from sb3_rlap.rlap.rlap import RLAP
+
+#: The vectorised wrappers a branch can do without: VecNormalize (the audit normalises the branch's observations
+#: with the model's statistics, as training does) and VecMonitor (it only records episodes). Any other one changes
+#: what the policy sees or does in a way a branch, replayed on the env below the wrappers, would leave out.
+REPLAYABLE_VEC_WRAPPERS: tuple[type[VecEnvWrapper], ...] = (VecNormalize, VecMonitor)
 
 
 @dataclass(frozen=True)
@@ -63,14 +71,21 @@ def summarize(states: list[AuditedState]) -> dict[str, float]:
 def copy_env(env: Any) -> Any:
     """A copy of ``env`` (with its wrappers) that goes on from the same state, for replaying branches.
 
-    ``copy.deepcopy``, except for the envs in the wrapper chain that pickle through Gymnasium's ``EzPickle``
-    (MuJoCo's, Box2D's): their pickle rebuilds them from the constructor's arguments, so a deepcopy would
-    replay from a fresh simulator; their attributes (the simulator's data, the random generator) are copied
-    instead. An env that needs something else defines ``__deepcopy__``.
+    ``copy.deepcopy``, except for two kinds of envs in the wrapper chain:
+
+    - SB3's ``Monitor``: its episode counters are copied, its log file is not (an open file cannot be copied, and
+      the copy's episodes are not the run's): the copy writes no log;
+    - the envs that pickle through Gymnasium's ``EzPickle`` (MuJoCo's, Box2D's): their pickle rebuilds them from
+      the constructor's arguments, so a deepcopy would replay from a fresh simulator; their attributes (the
+      simulator's data, the random generator) are copied instead.
+
+    An env that needs something else defines ``__deepcopy__``.
     """
     memo: dict[int, Any] = {}
     inner = env
     while inner is not None:
+        if isinstance(inner, Monitor) and inner.results_writer is not None:
+            memo[id(inner.results_writer)] = None
         if isinstance(inner, EzPickle) and not hasattr(type(inner), "__deepcopy__") and id(inner) not in memo:
             duplicate = object.__new__(type(inner))
             memo[id(inner)] = duplicate
@@ -80,7 +95,17 @@ def copy_env(env: Any) -> Any:
 
 
 def _dummy_vec_env(env: VecEnv) -> DummyVecEnv:
+    """The ``DummyVecEnv`` below ``env``'s vectorised wrappers, which must all be :data:`REPLAYABLE_VEC_WRAPPERS`."""
     while isinstance(env, VecEnvWrapper):
+        if not isinstance(env, REPLAYABLE_VEC_WRAPPERS):
+            raise TypeError(
+                f"PlannerAuditCallback cannot replay {type(env).__name__}: its branches run on copies of the envs "
+                f"inside the DummyVecEnv, without the vectorised wrappers, so they would leave out what "
+                f"{type(env).__name__} does to observations, actions or rewards. Wrap each env in a Gymnasium "
+                f"wrapper that does the same instead (make_vec_env(..., wrapper_class=...); e.g. "
+                f"gymnasium.wrappers.FrameStackObservation for VecFrameStack), or train without the audit. "
+                f"Replayable: {', '.join(cls.__name__ for cls in REPLAYABLE_VEC_WRAPPERS)}"
+            )
         env = env.venv
     if not isinstance(env, DummyVecEnv):
         raise TypeError(
@@ -136,8 +161,6 @@ class PlannerAuditCallback(BaseCallback):
         self._envs: DummyVecEnv | None = None
 
     def _init_callback(self) -> None:
-        from sb3_rlap.rlap import RLAP
-
         if not isinstance(self.model, RLAP):
             raise TypeError(f"PlannerAuditCallback audits an RLAP model's plans, got {type(self.model).__name__}")
         self._envs = _dummy_vec_env(self.training_env)
