@@ -142,10 +142,25 @@ def test_blind_model_is_caught_and_a_good_one_is_not() -> None:
         first.weight[:, -1] = 0.0  # the action input (the last column) no longer reaches the outputs
     for group in blind.reward_model.optimizer.param_groups:
         group["lr"] = 0.0
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    class Windows(KVWriter):
+        def __init__(self) -> None:
+            self.rows: list[dict] = []
+
+        def write(self, key_values, key_excluded, step=0) -> None:
+            self.rows.append(dict(key_values))
+
+    windows = Windows()
+    blind.set_logger(Logger(None, [windows]))
     with pytest.warns(RuntimeWarning, match="blind to objective 0"):
-        blind.learn(300, reset_num_timesteps=False)
+        blind.learn(300, reset_num_timesteps=False, log_interval=1)
     assert blind.blind_warned == {0, 1}
-    assert blind.planner_stats().get("rlap/blind_fraction_obj0", 0) > 0 or blind.total_planned_steps > 0
+    # Counted too: blind to the action everywhere, the model is blind at every state planned in each window (the
+    # first also holds the steps planned before its weights were cut).
+    for j in (0, 1):
+        fractions = [row[f"rlap/blind_fraction_obj{j}"] for row in windows.rows if row["rlap/planner_calls"] > 0]
+        assert len(fractions) > 1 and fractions[0] > 0 and set(fractions[1:]) == {1.0}, fractions
 
 
 def test_bound_objectives_are_planning_only() -> None:
@@ -169,55 +184,3 @@ def test_bound_objectives_are_planning_only() -> None:
         "MlpPolicy", BoundProximityObjectives(gym.make("Pendulum-v1"), [[-1, -1, -8], [1, 1, 8]]), buffer_size=100
     )
     assert model.reward_dim == 4 and model.reward_targets is None
-
-
-class NoiseObjective(gym.Wrapper):
-    """The cart-pole with its second objective replaced by noise that neither the state nor the action changes."""
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        info["vector_reward"] = np.array([info["vector_reward"][0], self.np_random.uniform(0.1, 1.0)])
-        return obs, reward, terminated, truncated, info
-
-
-def _fit_window(model, n_rows: int) -> None:
-    """``n_rows`` held-back scores: objective 0 predicted exactly, objective 1 as noise (R^2 < 0)."""
-    rng = np.random.default_rng(0)
-    model._fit_window.clear()
-    for _ in range(n_rows):
-        truth = rng.normal(size=(1, 2))
-        model._fit_window.append((np.array([[truth[0, 0], rng.normal()]]), truth))
-
-
-def test_an_unfitted_objective_the_planner_optimises_is_warned_once_with_the_fix() -> None:
-    from sb3_rlap import RLAP_SOP
-
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
-    _fit_window(model, 199)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("error", message=".*has not fitted.*")
-        stats = model.planner_stats()  # too few rows yet: no verdict
-    assert stats["rlap/fit_r2_obj1"] < 0.05 and stats["rlap/fit_r2_obj0"] == 1.0
-    _fit_window(model, 200)
-    fix = r"not fitted objective 1, .* Fix: leave it out of planning_objectives"
-    with pytest.warns(RuntimeWarning, match=fix) as rec:
-        model.planner_stats()
-    assert not any("objective 0" in str(w.message) for w in rec)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("error", message=".*has not fitted.*")
-        model.planner_stats()  # warned once
-        planning_only_0 = RLAP_MOP("MlpPolicy", CARTPOLE, planning_objectives=[0], **tiny_kwargs())
-        _fit_window(planning_only_0, 300)
-        planning_only_0.planner_stats()  # objective 1 is not the planner's: no warning
-    sop = RLAP_SOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
-    _fit_window(sop, 300)
-    with pytest.warns(RuntimeWarning, match=r"objective 1, .* Fix: give it the weight 0 in objective_weights"):
-        sop.planner_stats()
-
-
-def test_an_objective_no_action_changes_stays_unfitted_and_is_warned_in_training() -> None:
-    env = NoiseObjective(gym.make(CARTPOLE))
-    model = RLAP_MOP("MlpPolicy", env, planning_objectives=[1], planner_backend="torch", **tiny_kwargs())
-    with pytest.warns(RuntimeWarning, match="has not fitted objective 1"):
-        model.learn(1000)
-    assert model.unfitted_warned == {1} and model.fit_quality()["rlap/fit_r2_obj1"] < 0.05

@@ -33,6 +33,14 @@ class SingleObjectivePlanning(RLAP):
         weights = np.asarray(self.objective_weights)
         return [int(j) for j in np.flatnonzero(weights)], "give it the weight 0 in objective_weights"
 
+    def _primary_objectives(self) -> tuple[list[int], str]:
+        # The GA's fitness rests most on the objective of the largest weight, where one weight is the largest.
+        magnitudes = np.abs(np.asarray(self.objective_weights, dtype=float))
+        largest = np.flatnonzero(magnitudes == magnitudes.max())
+        if len(largest) != 1:
+            return [], ""
+        return [int(largest[0])], "the largest weight in objective_weights"
+
 
 class MultiObjectivePlanning(RLAP):
     """RLAP-MOP (paper Algorithm 2): NSGA-II maximising every planning objective, then a selection rule.
@@ -89,3 +97,6 @@ class MultiObjectivePlanning(RLAP):
 
     def _optimised_objectives(self) -> tuple[list[int], str]:
         return self._all_planning_objectives(), "leave it out of planning_objectives"
+
+    def _primary_objectives(self) -> tuple[list[int], str]:
+        return [self.primary_objective], f"primary_objective={self.primary_objective}"

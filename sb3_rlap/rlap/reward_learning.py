@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import warnings
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,8 @@ from sb3_rlap.common.reward_model import (
     warn_unrepresentable,
 )
 from sb3_rlap.common.statistics import spearman
+from sb3_rlap.common.user_warnings import warn_at_caller
+from sb3_rlap.planners import MultiObjectivePlanner
 from sb3_rlap.rlap.losses import checked
 
 #: A planned state's objective is "blind" when the model's predictions for PROBE_ACTIONS uniform actions
@@ -32,10 +35,17 @@ BLIND_FRACTION = 1e-3
 #: any gradient step has seen it (a held-back sample), over a window of the last FIT_WINDOW such rows.
 FIT_EVERY = 4
 FIT_WINDOW = 500
-#: An objective the planner optimises is "unfitted" (warned once) when its held-back R^2 is below UNFITTED_R2
-#: once the fit window holds UNFITTED_ROWS rows: the planner then searches noise for it.
+#: An objective the planner optimises is "unfitted" (warned once) when both its held-back R^2 is below UNFITTED_R2
+#: and its held-back Spearman correlation below UNFITTED_SPEARMAN, judged once the reward model has had
+#: UNFITTED_UPDATES updates and the fit window is full: the planner then searches noise for it. Both, because one
+#: outlier (a fall's -100 among rewards near 0) can send R^2 to -1e4 while the ranks hold, and a rare 0/1 reward (an
+#: alive signal) is fitted at a good R^2 with a low rank correlation. The wait: on the README's cart-pole run and
+#: the inverted pendulum's of docs/own_env.md (two seeds each) the objectives whose fit ends good were below both
+#: thresholds at once up to 2150 updates, never after (the window lags the model by up to FIT_EVERY * FIT_WINDOW).
 UNFITTED_R2 = 0.05
-UNFITTED_ROWS = 200
+UNFITTED_SPEARMAN = 0.2
+UNFITTED_UPDATES = 3000
+UNFITTED_ROWS = FIT_WINDOW
 #: Reward statistics are merged from the replay buffer every STATS_EVERY new transitions.
 STATS_EVERY = 32
 
@@ -49,12 +59,15 @@ class RewardLearning(OffPolicyAlgorithm):
     per-window blind counts are not.
     """
 
+    # Set by the SB3 algorithm and RLAP (its arguments, checked with the others before any part is built); the
+    # learner's own state is set here, in _init_reward_learning and _setup_reward_learning.
     policy: Any
     replay_buffer: VectorRewardReplayBuffer
     reward_model: RewardModel
     reward_key: str
     reward_dim: int | None
     reward_transform: str | list[str]
+    _optimised_objectives: Callable[[], tuple[list[int], str]]
 
     def _init_reward_learning(self) -> None:
         """The learner's training state that ``save()`` carries (set in the constructor)."""
@@ -94,6 +107,8 @@ class RewardLearning(OffPolicyAlgorithm):
 
     def _reset_blind_counts(self) -> None:
         self._blind_counts = np.zeros(self.reward_dim or 1, dtype=np.int64)
+        self._conflict_total = 0.0
+        self._conflict_states = 0
 
     def targets(self) -> RewardTargets:
         """The reward model's per-objective targets, ``auto`` resolved from the rewards stored so far (then
@@ -173,28 +188,50 @@ class RewardLearning(OffPolicyAlgorithm):
             stats[f"rlap/fit_spearman_obj{j}"] = spearman(predicted[:, j], truth[:, j])
         return stats
 
-    def _warn_unfitted(self, fit: dict[str, float], objectives: list[int], fix: str) -> None:
-        """Warn once per objective in ``objectives`` (those the planner optimises) whose held-back R^2 in ``fit``
-        (:meth:`fit_quality`) is below ``UNFITTED_R2`` once the window holds ``UNFITTED_ROWS`` rows.
+    def _warn_unfitted(
+        self, fit: dict[str, float], objectives: list[int], fix: str, primary: list[int], primary_role: str
+    ) -> None:
+        """Warn once per objective the planner relies on (``objectives`` and ``primary``) whose held-back fit in
+        ``fit`` (:meth:`fit_quality`) has both R^2 below ``UNFITTED_R2`` and Spearman correlation below
+        ``UNFITTED_SPEARMAN``, once the model has had ``UNFITTED_UPDATES`` updates and the window holds
+        ``UNFITTED_ROWS`` rows. The warning names the line of the user's call (``model.learn(...)``).
 
-        :param fix: how to take the objective out of the planner's search (the variant's argument)
+        :param objectives: the objectives the planner optimises
+        :param fix: how to take one of them out of the planner's search (the variant's argument)
+        :param primary: the objectives the planner's choice rests on, never to be taken out: the advice for
+            these is to check their reward and target
+        :param primary_role: what makes an objective of ``primary`` primary (the variant's argument)
         """
         rows = sum(len(predicted) for predicted, _ in self._fit_window)
-        if rows < UNFITTED_ROWS:
+        if self._n_updates < UNFITTED_UPDATES or rows < UNFITTED_ROWS:
             return
-        for j in objectives:
+        for j in sorted(set(objectives) | set(primary)):
             r2 = fit.get(f"rlap/fit_r2_obj{j}", float("nan"))
-            if r2 < UNFITTED_R2 and j not in self.unfitted_warned:
-                self.unfitted_warned.add(j)
-                warnings.warn(
-                    f"RLAP's reward model has not fitted objective {j}, which the planner optimises: its held-back "
-                    f"fit R^2 is {r2:.3g} over the last {rows} transitions (rlap/fit_r2_obj{j}; below "
-                    f"{UNFITTED_R2:g}), so the planner searches noise for it. Fix: {fix}, or check its reward (does "
-                    f"the action change it? is it info[{self.reward_key!r}][{j}]?) and its reward_transform ('auto' "
-                    "or 'standardize' where rewards can be <= 0). Warned once.",
-                    RuntimeWarning,
-                    stacklevel=3,
+            rho = fit.get(f"rlap/fit_spearman_obj{j}", float("nan"))
+            # NaN (a constant objective on the window: nothing to fit) is not a verdict.
+            if not (r2 < UNFITTED_R2 and rho < UNFITTED_SPEARMAN) or j in self.unfitted_warned:
+                continue
+            self.unfitted_warned.add(j)
+            check = (
+                f"check its reward (does the action change it in one step? is it info[{self.reward_key!r}][{j}]?) "
+                "and its reward_transform ('auto' or 'standardize' where rewards can be <= 0)"
+            )
+            if j in primary:
+                advice = (
+                    f"It is the primary objective ({primary_role}), which the planner's choice rests on: keep it, "
+                    f"and {check}. A primary objective should be one the action changes in one step and the model "
+                    "fits, e.g. the proximity of the bound that ends the episode, or the env's own reward where "
+                    "no state bound does (docs/own_env.md, 'Choosing the primary and the planning objectives')."
                 )
+            else:
+                advice = f"Fix: {check}; if it stays unfitted, {fix}."
+            warn_at_caller(
+                f"RLAP's reward model has not fitted objective {j}, which the planner uses: after "
+                f"{self._n_updates} reward-model updates, over the last {rows} held-back transitions, its fit R^2 "
+                f"is {r2:.3g} and its Spearman correlation {rho:.3g} (rlap/fit_r2_obj{j}, rlap/fit_spearman_obj{j}; "
+                f"both below {UNFITTED_R2:g} and {UNFITTED_SPEARMAN:g}), so the planner searches noise along it. "
+                f"{advice} Warned once."
+            )
 
     def _train_reward_model(self, data: VectorRewardReplayBufferSamples) -> float:
         """One regression step of the reward model on the (transformed) reward vectors of ``data``.
@@ -227,10 +264,13 @@ class RewardLearning(OffPolicyAlgorithm):
 
     def _count_blind(self, obs: th.Tensor) -> None:
         """Count, per objective, the states at which the model's predictions for uniform probe actions spread
-        less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer; warn once per objective."""
+        less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer; warn once per objective.
+        Under RLAP-MOP also sum the probes' conflict (:meth:`_count_conflict`)."""
         targets = self.targets()
         k, n_probe = len(obs), len(self._probe_actions)
         values = self.reward_model(obs.repeat_interleave(n_probe, dim=0), self._probe_actions.repeat(k, 1))
+        if isinstance(getattr(self, "planner", None), MultiObjectivePlanner):
+            self._count_conflict(values.reshape(k, n_probe, -1))
         spread = targets.spread_space(values).reshape(k, n_probe, -1).std(dim=1)
         reference = targets.target_spread().to(spread.dtype)
         blind = ((spread < BLIND_FRACTION * reference) & (reference > 0)).sum(dim=0).cpu().numpy()
@@ -238,16 +278,29 @@ class RewardLearning(OffPolicyAlgorithm):
         for j in np.flatnonzero(blind):
             if j not in self.blind_warned:
                 self.blind_warned.add(int(j))
-                warnings.warn(
+                warn_at_caller(
                     f"RLAP's reward model is blind to objective {j}: at a planned state its predictions for "
                     f"{n_probe} uniform actions spread less than {BLIND_FRACTION:g} of the objective's spread in the "
                     "replay buffer, so the planner cannot rank actions by it. Likely causes: a reward_transform "
                     "that cannot represent the objective (e.g. 'log' on rewards <= 0; try 'auto' or "
                     "'standardize'), an objective the action does not change, or a model not yet trained. "
-                    f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once.",
-                    RuntimeWarning,
-                    stacklevel=4,
+                    f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once."
                 )
+
+    def _count_conflict(self, values: th.Tensor) -> None:
+        """Sum, over states, the share of pairs of probe actions that the planning objectives order differently
+        (each action better on one of them: neither dominates), from the model's predictions ``values``
+        ``(k, n_probe, m)`` (in the fitted space, whose order is the rewards'). Near 0 the objectives agree on
+        every action, so a Pareto front as large as the population is copies of one action (collapsed); toward 1
+        they trade off, and such a front is spread along the trade-off (saturated)."""
+        objectives = self._optimised_objectives()[0]
+        planned = values[:, :, objectives]
+        better = (planned[:, :, None, :] > planned[:, None, :, :]).any(dim=-1)
+        worse = (planned[:, :, None, :] < planned[:, None, :, :]).any(dim=-1)
+        n_probe = planned.shape[1]
+        conflict = (better & worse).flatten(1).sum(dim=1) / (n_probe * (n_probe - 1))
+        self._conflict_total += float(conflict.sum())
+        self._conflict_states += len(values)
 
     def _reward_fit_stats(self, planned_steps: int) -> dict[str, float]:
         """The learner's ``rlap/*`` scalars of a log window with ``planned_steps`` planned steps."""
@@ -255,4 +308,6 @@ class RewardLearning(OffPolicyAlgorithm):
         if planned_steps:
             for j, count in enumerate(self._blind_counts):
                 stats[f"rlap/blind_fraction_obj{j}"] = float(count) / planned_steps
+        if self._conflict_states:
+            stats["rlap/objective_conflict"] = self._conflict_total / self._conflict_states
         return stats
