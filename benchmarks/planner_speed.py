@@ -18,7 +18,11 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    own excluded);
 4. each run's floor in DDPG steps per step (1 + RLAP's gradient step over DDPG's + planned fraction x
    plan cost) beside its measured time over DDPG's;
-5. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
+5. the cost against the planned share: on ``sb3_rlap/MOCartPole-v1`` with the package's settings (the paper's,
+   ``hyperparams/ddpg.yml`` and ``rlap_mop.yml``) and critic learning rate 2.5e-5, the training wall time of
+   RLAP-MOP over the paper's DDPG baseline's at planned shares of about 5, 20 and 40 % (set by ``danger_fraction``),
+   with fresh searches and with warm-started ones (``warm_generations=5``), each planner backend;
+6. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
 
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
 rewards of random cart-pole transitions, at states of the dangerous region, with a critic of the
@@ -29,10 +33,12 @@ Usage::
 
     python benchmarks/planner_speed.py [--steps 4000] [--seed 0] [--skip-e2e] [--repeats 15] [--profile]
     python benchmarks/planner_speed.py --fused-adam [--seed 0]
+    python benchmarks/planner_speed.py --shares [--share-steps 4000] [--seed 0]
 
 ``--profile`` instead prints the top cProfile entries (by internal time) of an RLAP-MOP (torch) run;
 ``--fused-adam`` only runs DDPG and RLAP-MOP (torch) end to end, each also with torch's fused Adam for every
-optimizer (``fused=True``: a cheaper step on the CPU, not bitwise SB3's default Adam).
+optimizer (``fused=True``: a cheaper step on the CPU, not bitwise SB3's default Adam); ``--shares`` only the cost
+against the planned share.
 """
 
 from __future__ import annotations
@@ -326,22 +332,25 @@ class GlobalRandomState:
 
 
 def _time_planner(model) -> list[float]:
-    """Wrap ``model.planner.plan`` (if any) to add its wall time, in seconds, and its call count to the
-    returned cell ``[seconds, calls]``."""
+    """Wrap ``model.planner.plan`` and ``resume`` (if any) to add their wall time, in seconds, and their call count
+    to the returned cell ``[seconds, calls]``."""
     total = [0.0, 0.0]
     if getattr(model, "planner", None) is None:
         return total
-    plan = model.planner.plan
 
-    def timed_plan(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return plan(*args, **kwargs)
-        finally:
-            total[0] += time.perf_counter() - start
-            total[1] += 1
+    def timed(search: Callable[..., Any]) -> Callable[..., Any]:
+        def timed_search(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return search(*args, **kwargs)
+            finally:
+                total[0] += time.perf_counter() - start
+                total[1] += 1
 
-    model.planner.plan = timed_plan
+        return timed_search
+
+    model.planner.plan = timed(model.planner.plan)
+    model.planner.resume = timed(model.planner.resume)
     return total
 
 
@@ -383,6 +392,31 @@ E2E_TARGETS = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, to
 E2E_CHUNK = 250
 
 
+def interleaved(
+    makers: dict[str, Callable[[], Any]], steps: int
+) -> tuple[dict[str, Any], dict[str, list[float]], dict[str, float]]:
+    """Build every model and train it ``steps`` steps, ``E2E_CHUNK`` at a time in turn, each with its own global
+    random state (as its constructor seeded it); returns the models, each one's ``[planner seconds, planner calls]``
+    and its ``learn`` wall time."""
+    models, randoms = {}, {}
+    for name, make in makers.items():
+        models[name] = make()
+        randoms[name] = GlobalRandomState()  # as seeded by the constructor
+    planner_times = {name: _time_planner(model) for name, model in models.items()}
+    walls = dict.fromkeys(models, 0.0)
+    names = list(models)
+    for round_, done in enumerate(range(0, steps, E2E_CHUNK)):
+        # The order rotates each round: a run's place in the round changes its time by a few percent here.
+        for name in names[round_ % len(names) :] + names[: round_ % len(names)]:
+            model = models[name]
+            randoms[name].restore()
+            start = time.perf_counter()
+            model.learn(min(E2E_CHUNK, steps - done), reset_num_timesteps=done == 0)
+            walls[name] += time.perf_counter() - start
+            randoms[name].save()
+    return models, planner_times, walls
+
+
 def end_to_end(
     steps: int, seed: int = 0, runs: tuple[str, ...] = E2E_RUNS, n_envs: int = 1, device: str = "cpu"
 ) -> dict[str, tuple[float, float]]:
@@ -403,22 +437,8 @@ def end_to_end(
     header += f"{'ms/plan':>9}{'DDPG steps/plan':>17}"
     print(header)
     print("-" * len(header))
-    models, randoms = {}, {}
-    for name in runs:
-        models[name] = _make(name, seed, n_envs, device)
-        randoms[name] = GlobalRandomState()  # as seeded by the constructor
-    planner_times = {name: _time_planner(model) for name, model in models.items()}
-    walls = dict.fromkeys(models, 0.0)
-    names = list(models)
-    for round_, done in enumerate(range(0, steps, E2E_CHUNK)):
-        # The order rotates each round: a run's place in the round changes its time by a few percent here.
-        for name in names[round_ % len(names) :] + names[: round_ % len(names)]:
-            model = models[name]
-            randoms[name].restore()
-            start = time.perf_counter()
-            model.learn(min(E2E_CHUNK, steps - done), reset_num_timesteps=done == 0)
-            walls[name] += time.perf_counter() - start
-            randoms[name].save()
+    makers = {name: functools.partial(_make, name, seed, n_envs, device) for name in runs}
+    models, planner_times, walls = interleaved(makers, steps)
     ddpg_wall = walls["DDPG"]
     step_ms = 1e3 * ddpg_wall / steps
     for name, model in models.items():
@@ -434,6 +454,113 @@ def end_to_end(
     print("the rest of RLAP's extra time is its other work (reward-model fit, imitation term, danger test).")
     planned_share = {name: getattr(model, "total_planned_steps", 0) / steps for name, model in models.items()}
     return {name: (walls[name] / ddpg_wall, planned_share[name]) for name in models}
+
+
+#: The cost against the planned share: cart-pole v1 with the package's settings and critic learning rate 2.5e-5.
+SHARE_ENV = "sb3_rlap/MOCartPole-v1"
+SHARE_CRITIC_LR = 2.5e-5
+#: danger_fraction of the three planned shares: about 5, 20 and 40 % of RLAP-MOP's (torch, fresh searches)
+#: 4000 steps at seed 0 (0.97 plans on 1 %, 0.9 and 0.7 on 15 %, 0.6 on 27 %, 0.4 on 42 %).
+SHARE_FRACTIONS = (0.95, 0.65, 0.4)
+SHARE_WARM = 5
+#: The targets at the largest share: torch with warm_generations=5 at most this over DDPG's time, and pymoo with
+#: warm_generations=5 at most this share of its ratio with fresh searches.
+SHARE_TORCH_TARGET, SHARE_PYMOO_TARGET = 2.0, 0.5
+SHARE_AT = 0.4
+
+
+def _make_share(name: str, seed: int) -> Any:
+    """A model of the planned-share runs: ``"DDPG"`` (the paper's DDPG baseline) or ``"<backend>, <search>,
+    <danger_fraction>"`` (RLAP-MOP; ``search`` ``"fresh"`` or ``"warm"``), with the package's settings for
+    :data:`SHARE_ENV` and critic learning rate :data:`SHARE_CRITIC_LR`."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_rlap import RLAP_MOP, DDPGBaseline
+    from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
+
+    algo = "ddpg" if name == "DDPG" else "rlap_mop"
+    kwargs, extra = model_kwargs(load_hyperparams(algo, SHARE_ENV), 1)
+    kwargs.update(learning_rate=SHARE_CRITIC_LR, seed=seed, device="cpu")
+    env = make_vec_env(SHARE_ENV, n_envs=1, seed=seed, wrapper_class=extra.get("env_wrapper"))
+    if name == "DDPG":
+        return DDPGBaseline(extra["policy"], env, **kwargs)
+    backend, search, fraction = name.split(", ")
+    kwargs.update(danger_fraction=float(fraction), warm_generations=SHARE_WARM if search == "warm" else None)
+    return RLAP_MOP(extra["policy"], env, planner_backend=backend, **kwargs)
+
+
+def share_table(steps: int, seed: int = 0) -> None:
+    """RLAP-MOP's training time over the DDPG baseline's against the planned share, fresh and warm-started searches,
+    each backend: all runs in one process, interleaved as :func:`end_to_end`'s."""
+    names = ["DDPG"] + [
+        f"{backend}, {search}, {fraction}"
+        for fraction in SHARE_FRACTIONS
+        for backend in ("torch", "pymoo")
+        for search in ("fresh", "warm")
+    ]
+    print(f"\nCost against the planned share: {steps} training steps on {SHARE_ENV}, the package's settings (the")
+    print(f"paper's: net_arch=[50], RMSprop, batch 64) with critic lr {SHARE_CRITIC_LR}, seed {seed}, one CPU thread;")
+    print(f"RLAP-MOP over the DDPG baseline (ddpg.yml); 'warm': warm_generations={SHARE_WARM} (a fresh search runs 20")
+    print(f"generations); the share set by danger_fraction; runs interleaved in chunks of {E2E_CHUNK}")
+    header = f"{'danger_fraction':>15}{'planner':>9}{'search':>8}{'planned':>9}{'wall s':>8}{'x DDPG':>8}"
+    header += f"{'planner s':>11}{'ms/plan':>9}{'resumed':>9}"
+    print(header)
+    print("-" * len(header))
+    makers = {name: functools.partial(_make_share, name, seed) for name in names}
+    resumed_counts: dict[str, list[int]] = {}
+
+    def counting(model: Any, cell: list[int]) -> None:
+        # Count the states planned by resumed searches (their share of the planned states).
+        resume = model.planner.resume
+
+        def counted(obs, *args, **kwargs):
+            cell[0] += len(obs)
+            return resume(obs, *args, **kwargs)
+
+        model.planner.resume = counted
+
+    def make_counted(name: str) -> Any:
+        model = makers[name]()
+        if name != "DDPG":
+            resumed_counts[name] = [0]
+            counting(model, resumed_counts[name])
+        return model
+
+    models, planner_times, walls = interleaved({name: functools.partial(make_counted, name) for name in names}, steps)
+    ddpg_wall = walls["DDPG"]
+    ratios: dict[str, float] = {}
+    for name in names[1:]:
+        backend, search, fraction = name.split(", ")
+        model, (planner_s, calls) = models[name], planner_times[name]
+        planned = model.total_planned_steps
+        ratios[name] = walls[name] / ddpg_wall
+        per_plan = 1e3 * planner_s / calls if calls else float("nan")
+        share_resumed = resumed_counts[name][0] / planned if planned else 0.0
+        row = f"{fraction:>15}{backend:>9}{search:>8}{planned / steps:>9.1%}{walls[name]:>8.1f}{ratios[name]:>8.2f}"
+        print(row + f"{planner_s:>11.2f}{per_plan:>9.2f}{share_resumed:>9.0%}")
+    print(f"DDPG: {ddpg_wall:.1f} s ({1e3 * ddpg_wall / steps:.3f} ms per step). 'ms/plan': per planner call (a step's")
+    print("states in danger, fresh or resumed); 'resumed': the planned states whose search was resumed")
+    # A run's planned share follows its own training, so runs of one danger_fraction plan on different shares: a
+    # line through each configuration's three runs reads them all at the same share.
+    print(f"Least-squares line per configuration, x DDPG = a + b x planned share, read at {SHARE_AT:.0%} planned:")
+    at: dict[tuple[str, str], float] = {}
+    for backend in ("torch", "pymoo"):
+        for search in ("fresh", "warm"):
+            runs = [f"{backend}, {search}, {fraction}" for fraction in SHARE_FRACTIONS]
+            shares = [models[name].total_planned_steps / steps for name in runs]
+            b, a = np.polyfit(shares, [ratios[name] for name in runs], 1)
+            at[backend, search] = a + b * SHARE_AT
+            print(f"  {backend}, {search}: a = {a:.2f}, b = {b:.2f}; at {SHARE_AT:.0%}: {at[backend, search]:.2f}x")
+    top = SHARE_FRACTIONS[-1]
+    torch_warm = ratios[f"torch, warm, {top}"]
+    pymoo_fresh, pymoo_warm = ratios[f"pymoo, fresh, {top}"], ratios[f"pymoo, warm, {top}"]
+    torch_at = at["torch", "warm"]
+    print(f"Targets: torch, warm at most {SHARE_TORCH_TARGET}x DDPG at {SHARE_AT:.0%} planned: {torch_at:.2f}x")
+    print(f"(measured at danger_fraction {top}: {torch_warm:.2f}x); pymoo, warm at most {SHARE_PYMOO_TARGET} of pymoo")
+    print(
+        f"fresh's ratio: {at['pymoo', 'warm'] / at['pymoo', 'fresh']:.2f} at {SHARE_AT:.0%} planned (measured at "
+        f"danger_fraction {top}: {pymoo_warm:.2f}x / {pymoo_fresh:.2f}x = {pymoo_warm / pymoo_fresh:.2f})"
+    )
 
 
 def profile(steps: int, top: int, seed: int = 0) -> None:
@@ -481,6 +608,8 @@ def main() -> None:
     parser.add_argument(
         "--fused-adam", action="store_true", help="only DDPG and RLAP-MOP (torch) end to end, each also with fused Adam"
     )
+    parser.add_argument("--shares", action="store_true", help="only the cost against the planned share")
+    parser.add_argument("--share-steps", type=int, default=4000, help="training steps of the planned-share runs")
     args = parser.parse_args()
     th.set_num_threads(1)
     if args.profile:
@@ -489,10 +618,14 @@ def main() -> None:
     if args.fused_adam:
         end_to_end(args.steps, args.seed, runs=FUSED_RUNS)
         return
+    if args.shares:
+        share_table(args.share_steps, args.seed)
+        return
     e2e = None if args.skip_e2e else end_to_end(args.steps, args.seed)
     units = plan_table(args.repeats)
     if e2e is not None:
         floor_table(e2e, units, args.steps)
+        share_table(args.share_steps, args.seed)
     if th.cuda.is_available() and not args.skip_e2e:
         print()
         end_to_end(args.steps, args.seed, runs=("DDPG", "RLAP-MOP, torch"), n_envs=16, device="cuda")

@@ -43,10 +43,13 @@ class PlanResult:
 
     :param actions: scaled actions in ``[-1, 1]``, shape ``(B, d)``
     :param pareto_sizes: size of the final first front per state (1 for single-objective planning)
+    :param population: the final populations ``(B, P, d)`` on the planner's device, which
+        :meth:`Planner.resume` continues from (``None``: the planner keeps none)
     """
 
     actions: np.ndarray
     pareto_sizes: np.ndarray
+    population: th.Tensor | None = None
 
 
 class Planner(ABC):
@@ -79,6 +82,21 @@ class Planner(ABC):
         :param warm_start: optional actions ``(B, d)`` (e.g. the policy's) that seed part of the
             initial population, see :func:`initial_population`; ``None``: uniform, as in the paper
         """
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        """Continue searches from earlier final populations (``PlanResult.population``) at new states ``obs``.
+
+        The populations ``(B, P, d)`` are evaluated at ``obs`` and ranked as a first generation would be (the
+        states moved, so their old objective values are stale), then ``n_generations`` generations of offspring
+        follow; ``n_generations=0`` chooses the plan among the populations themselves. Planners that cannot
+        resume a search keep this default, which raises.
+
+        :param population: the populations to start from, one per state
+        :param n_generations: generations of offspring after the populations' evaluation
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot resume a search (it has no resume())")
 
 
 #: Share of the initial population seeded around a warm-start action, and the noise around it.

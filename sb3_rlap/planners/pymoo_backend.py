@@ -32,7 +32,9 @@ from sb3_rlap.planners.base import (
 
 
 class _NSGA2(NSGA2):
-    """pymoo's ``NSGA2`` without the per-generation optimum: the planner reads the final population."""
+    """pymoo's ``NSGA2`` without the per-generation optimum (a non-dominated sort per generation, 6.7 % of a plan:
+    ``benchmarks/private_api_speed.py``; pymoo has no public switch for it): the planner reads the final
+    population."""
 
     def _set_optimum(self, **kwargs) -> None:
         pass
@@ -84,46 +86,104 @@ def _sampling(
     return initial_population(warm_start[index].cpu().numpy(), population_size, action_dim, rng)
 
 
+def _resumed(population: th.Tensor, batch: int, population_size: int, action_dim: int) -> np.ndarray:
+    """The populations to resume from as pymoo's initial ones (it evaluates them as its first generation)."""
+    if population.shape != (batch, population_size, action_dim):
+        raise ValueError(
+            f"populations to resume must have shape {(batch, population_size, action_dim)}, "
+            f"got {tuple(population.shape)}"
+        )
+    return population.detach().cpu().double().numpy()
+
+
+def _checked(n_generations: int) -> int:
+    if n_generations < 0:
+        raise ValueError(f"a resumed search runs n_generations >= 0 generations, got {n_generations}")
+    return int(n_generations)
+
+
 class PymooNSGA2Planner(MultiObjectivePlanner):
     """RLAP-MOP's planner on pymoo's ``NSGA2`` (see :class:`MultiObjectivePlanner`)."""
 
     def _search_one(
-        self, index: int, state: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None
+        self,
+        index: int,
+        state: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: np.ndarray | None = None,
+        n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
-        """One NSGA-II run for ``state`` ``(obs_dim,)``: final population ``(1, P, d)`` and ranks ``(1, P)``."""
+        """One NSGA-II run for ``state`` ``(obs_dim,)``: final population ``(1, P, d)`` and ranks ``(1, P)``.
+
+        :param initial: populations ``(B, P, d)`` to resume from (row ``index`` is this state's), then
+            ``n_offspring`` generations; ``None``: a fresh search of ``n_generations``
+        """
         objectives = self.planning_objectives
 
         def planning_values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             return model.predict_rewards(states, actions)[:, objectives]
 
         problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
-        sampling = _sampling(warm_start, index, self.population_size, self.action_dim, rng)
+        if initial is None:
+            sampling = _sampling(warm_start, index, self.population_size, self.action_dim, rng)
+            n_gen = self.n_generations
+        else:
+            # pymoo counts the evaluated initial population as the first generation.
+            sampling, n_gen = initial[index], n_offspring + 1
         algorithm = _NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
-        termination = ("n_gen", self.n_generations)
+        termination = ("n_gen", n_gen)
         result = minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
         population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=state.device).unsqueeze(0)
         rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=state.device).unsqueeze(0)
         return population, rank
 
     def search(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None = None,
+        initial: th.Tensor | None = None,
+        n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
         """Final populations ``(B, P, d)`` and their ranks ``(B, P)``, one NSGA-II run per state
-        (as :meth:`plan` runs them, without the final selection)."""
-        runs = [self._search_one(i, state, model, rng, warm_start) for i, state in enumerate(obs)]
+        (as :meth:`plan` runs them, without the final selection; with ``initial`` as :meth:`resume` does)."""
+        start = None if initial is None else _resumed(initial, len(obs), self.population_size, self.action_dim)
+        n_offspring = _checked(n_offspring)
+        runs = [self._search_one(i, state, model, rng, warm_start, start, n_offspring) for i, state in enumerate(obs)]
         return th.cat([population for population, _ in runs]), th.cat([rank for _, rank in runs])
 
     def plan(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
     ) -> PlanResult:
-        actions, sizes = [], []
+        return self._plan(obs, model, rng, warm_start)
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        initial = _resumed(population, len(obs), self.population_size, self.action_dim)
+        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
+
+    def _plan(
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: np.ndarray | None = None,
+        n_offspring: int = 0,
+    ) -> PlanResult:
+        actions, sizes, populations = [], [], []
         for i, state in enumerate(obs):
-            population, rank = self._search_one(i, state, model, rng, warm_start)
+            population, rank = self._search_one(i, state, model, rng, warm_start, initial, n_offspring)
             with th.no_grad():
                 chosen, front_size = self.choose(state.unsqueeze(0), population, rank, model)
             actions.append(chosen[0].cpu().numpy())
             sizes.append(int(front_size[0]))
-        return PlanResult(np.asarray(actions, dtype=np.float32), np.asarray(sizes))
+            populations.append(population)
+        return PlanResult(np.asarray(actions, dtype=np.float32), np.asarray(sizes), th.cat(populations))
 
 
 class PymooGAPlanner(SingleObjectivePlanner):
@@ -132,15 +192,40 @@ class PymooGAPlanner(SingleObjectivePlanner):
     def plan(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
     ) -> PlanResult:
+        return self._plan(obs, model, rng, warm_start)
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        initial = _resumed(population, len(obs), self.population_size, self.action_dim)
+        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
+
+    def _plan(
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: np.ndarray | None = None,
+        n_offspring: int = 0,
+    ) -> PlanResult:
+        """One GA run per state, fresh or (``initial``: ``(B, P, d)``) resumed for ``n_offspring`` generations."""
+
         def weighted_sum(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             return self.fitness(states, actions, model)
 
-        actions = []
+        actions, populations = [], []
         for i, state in enumerate(obs):
             problem = ActionProblem(state.unsqueeze(0), weighted_sum, self.action_dim, 1)
-            sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
+            if initial is None:
+                sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
+                n_gen = self.n_generations
+            else:
+                sampling, n_gen = initial[i], n_offspring + 1  # the evaluated initial population is pymoo's first
             algorithm = _GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
-            termination = ("n_gen", self.n_generations)
-            minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
+            minimize(problem, algorithm, ("n_gen", n_gen), copy_algorithm=False, seed=_seed(rng), verbose=False)
             actions.append(np.asarray(_best(algorithm), dtype=np.float32).reshape(self.action_dim))
-        return PlanResult(np.asarray(actions, dtype=np.float32), np.ones(len(obs), dtype=np.int64))
+            # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
+            populations.append(algorithm.pop.get("X"))
+        population = th.as_tensor(np.asarray(populations), dtype=th.float32, device=obs.device)
+        return PlanResult(np.asarray(actions, dtype=np.float32), np.ones(len(obs), dtype=np.int64), population)

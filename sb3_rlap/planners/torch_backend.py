@@ -13,7 +13,10 @@ of the observations (CPU or CUDA), with the operators and settings of pymoo's de
 - ``n_generations`` counted as pymoo counts them: the initial population is the first generation,
   so a search makes ``n_generations`` forward passes of the reward model, one per generation for
   the whole batch of ``B * P`` (state, action) pairs; the critic is evaluated once, at the final
-  selection (:meth:`MultiObjectivePlanner.choose`).
+  selection (:meth:`MultiObjectivePlanner.choose`);
+- a resumed search (:meth:`~sb3_rlap.planners.base.Planner.resume`, RLAP's ``warm_generations``) takes
+  given populations as its first generation, evaluated at the new states, and runs the given number
+  of generations after it, its random numbers drawn as a fresh search's but for the initial population.
 
 Why it is fast at these sizes: the cost is the number of tensor operations per generation, not
 arithmetic, so each generation is a fixed, short sequence of batched operations (no Python loop
@@ -68,6 +71,13 @@ PM_PROB = 0.9
 MAX_FRONTS = 6
 
 
+def _offspring(n_generations: int) -> int:
+    """``n_generations`` of :meth:`~sb3_rlap.planners.base.Planner.resume`, checked."""
+    if n_generations < 0:
+        raise ValueError(f"a resumed search runs n_generations >= 0 generations, got {n_generations}")
+    return int(n_generations)
+
+
 @dataclass
 class _Generation:
     """Random inputs of one generation for ``B`` states (``M = ceil(P / 2)`` matings), all derived
@@ -104,18 +114,35 @@ class _TorchEvolution:
         return generators[:count]
 
     def _draw(
-        self, obs: th.Tensor, rng: np.random.Generator, warm_start: th.Tensor | None
+        self,
+        obs: th.Tensor,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: th.Tensor | None = None,
+        n_offspring: int = 0,
     ) -> tuple[th.Tensor, list[_Generation]]:
         """The initial population ``(B, P, d)`` and every generation's random inputs, from one
-        stream per state (seeds drawn in state order, so a batch plans as its states one by one)."""
+        stream per state (seeds drawn in state order, so a batch plans as its states one by one).
+
+        :param initial: populations ``(B, P, d)`` to resume from instead of drawing one (``warm_start``
+            is then ignored), followed by ``n_offspring`` generations; ``None``: a fresh search of
+            ``n_generations``, its initial population counted as the first
+        """
         batch, pop, dim = obs.shape[0], self.population_size, self.action_dim
-        n_gen, matings = self.n_generations - 1, math.ceil(pop / 2)
+        n_gen, matings = self.n_generations - 1 if initial is None else n_offspring, math.ceil(pop / 2)
         device, dtype = obs.device, th.float32
         # Per generation: tournaments, SBX (u, v per variable, w per mating), PM (v per variable, w).
         sizes = [2 * matings, matings * dim, matings * dim, matings, pop * dim, pop]
         per_gen = sum(sizes)
+        if initial is not None:
+            if initial.shape != (batch, pop, dim):
+                raise ValueError(
+                    f"populations to resume must have shape {(batch, pop, dim)}, got {tuple(initial.shape)}"
+                )
+            warm_start = None
+        n_drawn = pop * dim if initial is None else 0  # uniforms of the initial population
         n_seeded = int(pop * WARM_START_FRACTION) if warm_start is not None else 0
-        uniform = th.empty(batch, pop * dim + n_gen * per_gen, device=device, dtype=dtype)
+        uniform = th.empty(batch, n_drawn + n_gen * per_gen, device=device, dtype=dtype)
         normal = th.empty(batch, n_seeded, dim, device=device, dtype=dtype)
         seeds = rng.integers(0, 2**63 - 1, size=batch, dtype=np.int64)
         for row, (generator, seed) in enumerate(zip(self._generators(device, batch), seeds)):
@@ -124,7 +151,10 @@ class _TorchEvolution:
             if n_seeded:
                 normal[row].normal_(generator=generator)
 
-        population = uniform[:, : pop * dim].reshape(batch, pop, dim) * 2.0 - 1.0
+        if initial is None:
+            population = uniform[:, : pop * dim].reshape(batch, pop, dim) * 2.0 - 1.0
+        else:
+            population = initial.to(device=device, dtype=dtype)
         if warm_start is not None:
             # Like base.initial_population: the action itself, then Gaussian perturbations of it.
             normal[:, 0] = 0.0
@@ -133,7 +163,7 @@ class _TorchEvolution:
         if n_gen == 0:
             return population, []
 
-        fields = uniform[:, pop * dim :].reshape(batch, n_gen, per_gen).split(sizes, dim=-1)
+        fields = uniform[:, n_drawn:].reshape(batch, n_gen, per_gen).split(sizes, dim=-1)
         tour, sbx_u, sbx_v, sbx_w, pm_v, pm_w = fields
         # Everything below is computed for all generations at once; a generation gets views.
         # Binary tournament on positions sorted best first: the smaller of two uniform positions
@@ -357,15 +387,23 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
         return cache[cache_key]
 
     def search(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None = None,
+        initial: th.Tensor | None = None,
+        n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
         """Run NSGA-II for every state of ``obs`` ``(B, obs_dim)``.
 
+        :param initial: populations ``(B, P, d)`` to resume from, then ``n_offspring`` generations
+            (:meth:`~sb3_rlap.planners.base.Planner.resume`); ``None``: a fresh search
         :return: the final populations ``(B, P, d)``, sorted by rank then crowding, and their
             non-domination ranks ``(B, P)`` (long) on the planning objectives
         """
         with th.inference_mode():
-            population, gens = self._draw(obs, rng, warm_start)
+            population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
             batch, pop, dim = population.shape
             flat_obs = obs.repeat_interleave(pop, dim=0)
             objectives = self.planning_objectives
@@ -410,10 +448,17 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
     def plan(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
     ) -> PlanResult:
-        population, rank = self.search(obs, model, rng, warm_start)
+        return self._result(obs, model, *self.search(obs, model, rng, warm_start))
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        return self._result(obs, model, *self.search(obs, model, rng, None, population, _offspring(n_generations)))
+
+    def _result(self, obs: th.Tensor, model: PlanningModel, population: th.Tensor, rank: th.Tensor) -> PlanResult:
         with th.no_grad():
             chosen, front_size = self.choose(obs, population, rank, model)
-        return PlanResult(chosen.cpu().numpy().astype(np.float32), front_size.cpu().numpy())
+        return PlanResult(chosen.cpu().numpy().astype(np.float32), front_size.cpu().numpy(), population)
 
 
 class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
@@ -421,14 +466,22 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
     :meth:`SingleObjectivePlanner.fitness`, elitist best-``P`` survival (see the module docstring)."""
 
     def search(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None = None,
+        initial: th.Tensor | None = None,
+        n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
         """Run the GA for every state of ``obs`` ``(B, obs_dim)``.
 
+        :param initial: populations ``(B, P, d)`` to resume from, then ``n_offspring`` generations
+            (:meth:`~sb3_rlap.planners.base.Planner.resume`); ``None``: a fresh search
         :return: the final populations ``(B, P, d)``, best first, and their fitness ``(B, P)``
         """
         with th.inference_mode():
-            population, gens = self._draw(obs, rng, warm_start)
+            population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
             batch, pop, dim = population.shape
             flat_obs = obs.repeat_interleave(pop, dim=0)
             half, one, two = (obs.new_tensor(c, dtype=th.float32) for c in (0.5, 1.0, 2.0))
@@ -448,6 +501,14 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
     def plan(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
     ) -> PlanResult:
-        population, _ = self.search(obs, model, rng, warm_start)
+        return self._result(self.search(obs, model, rng, warm_start)[0])
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        return self._result(self.search(obs, model, rng, None, population, _offspring(n_generations))[0])
+
+    @staticmethod
+    def _result(population: th.Tensor) -> PlanResult:
         actions = population[:, 0].cpu().numpy().astype(np.float32)
-        return PlanResult(actions, np.ones(len(obs), dtype=np.int64))
+        return PlanResult(actions, np.ones(len(population), dtype=np.int64), population)
