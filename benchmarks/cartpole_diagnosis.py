@@ -32,7 +32,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.experiments.benchmark.runner import make_env_factory
 from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
-from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
+from sb3_rlap.experiments.hyperparams import model_kwargs
+from sb3_rlap.experiments.registry import algorithms
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
 FAIL_WINDOW = 10  # steps after a planned step in which a failure is attributed to it
@@ -114,8 +115,8 @@ class PlannedSteps:
             beyond = np.hstack([beyond, np.abs(region.features(raw_obs) - (low + high) / 2) > half])
         with th.no_grad():
             o = th.as_tensor(obs, dtype=th.float32)
-            q_plan = self.model._planning_q_value(o, th.as_tensor(actions, dtype=th.float32)).numpy()
-            q_policy = self.model._planning_q_value(o, th.as_tensor(policy_actions, dtype=th.float32)).numpy()
+            q_plan = self.model._critic_value(o, th.as_tensor(actions, dtype=th.float32)).numpy()
+            q_policy = self.model._critic_value(o, th.as_tensor(policy_actions, dtype=th.float32)).numpy()
         for i in range(len(obs)):
             self.rows.append(
                 {

@@ -35,7 +35,8 @@ from cartpole_diagnosis import PlannedSteps, planned_summary, print_planned_step
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.experiments.benchmark.runner import make_env_factory
 from sb3_rlap.experiments.benchmark.settings import resolve_hyperparams
-from sb3_rlap.experiments.hyperparams import algorithms, model_kwargs
+from sb3_rlap.experiments.hyperparams import model_kwargs
+from sb3_rlap.experiments.registry import algorithms
 
 ENV_ID = "sb3_rlap/Palpation-v1"
 #: A failure "was seen coming" when a planned action was executed in its last SEEN_WINDOW steps.

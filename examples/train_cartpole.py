@@ -24,7 +24,8 @@ import torch as th
 import sb3_rlap
 from sb3_rlap import TrainingFailuresCallback
 from sb3_rlap.experiments.benchmark.evaluation import EVAL_SEED_OFFSET, evaluate, max_discounted_return
-from sb3_rlap.experiments.hyperparams import algorithms, load_hyperparams, model_kwargs
+from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
+from sb3_rlap.experiments.registry import algorithms
 
 DEFAULT_ENV_ID = "sb3_rlap/MOCartPole-v1"  # calibrated to the paper's DDPG level (docs/calibration.md)
 

@@ -84,17 +84,22 @@ def test_planning_at_inference_leaves_training_bit_for_bit(backend: str) -> None
 
 
 def test_callers_dicts_are_left_alone_and_conflicts_are_refused() -> None:
-    policy_kwargs = {"net_arch": [16], "reward_learning_rate": 3e-4}
+    policy_kwargs = {"net_arch": [16]}
     replay_buffer_kwargs: dict = {}
     snapshot = copy.deepcopy(policy_kwargs)
     model = RLAP_MOP(
-        "MlpPolicy", CARTPOLE, policy_kwargs=policy_kwargs, replay_buffer_kwargs=replay_buffer_kwargs, buffer_size=100
+        "MlpPolicy",
+        CARTPOLE,
+        policy_kwargs=policy_kwargs,
+        replay_buffer_kwargs=replay_buffer_kwargs,
+        buffer_size=100,
+        reward_learning_rate=3e-4,
     )
     assert policy_kwargs == snapshot and replay_buffer_kwargs == {}
     assert model.reward_model.optimizer.param_groups[0]["lr"] == 3e-4
-    DDPG("MlpPolicy", CARTPOLE, policy_kwargs={"net_arch": [16]}, buffer_size=100)  # the same dict works for SB3
-    with pytest.raises(ValueError, match=r"reward_learning_rate=0\.001 and policy_kwargs"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, policy_kwargs=policy_kwargs, reward_learning_rate=1e-3)
+    DDPG("MlpPolicy", CARTPOLE, policy_kwargs=policy_kwargs, buffer_size=100)  # the same dict works for SB3
+    with pytest.raises(ValueError, match=r"reward_learning_rate=, not the policy's"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, policy_kwargs={"reward_learning_rate": 1e-3})
     with pytest.raises(ValueError, match="n-step"):
         RLAP_MOP("MlpPolicy", CARTPOLE, n_steps=3)
 
@@ -147,22 +152,6 @@ def test_import_sb3_rlap_leaves_the_experiment_side_out() -> None:
     assert loaded("sb3_rlap") <= loaded("stable_baselines3")
 
 
-def test_soft_update_is_sb3_polyak_update_bit_for_bit() -> None:
-    from stable_baselines3.common.utils import polyak_update
-
-    from sb3_rlap.rlap.soft_update import SoftUpdate
-
-    th.manual_seed(0)
-    nets = [th.nn.Sequential(th.nn.Linear(5, 50), th.nn.ReLU(), th.nn.Linear(50, 2)) for _ in range(3)]
-    source, ours, sb3 = nets
-    sb3.load_state_dict(ours.state_dict())
-    update = SoftUpdate((source, ours))
-    for _ in range(50):
-        update(0.01)
-        polyak_update(source.parameters(), sb3.parameters(), 0.01)
-    _assert_same(list(ours.parameters()), list(sb3.parameters()))
-
-
 def test_every_source_folder_is_an_installed_package() -> None:
     from setuptools import find_packages
 
@@ -193,7 +182,7 @@ def test_bases_out_of_order_fail_where_the_class_is_defined_with_the_order() -> 
 def test_the_hooks_are_abstract() -> None:
     from sb3_rlap.rlap import RLAP, TD3Updates
 
-    assert {"_make_planner", "_planning_q_value"} <= RLAP.__abstractmethods__
+    assert {"_make_planner", "_critic_value"} <= RLAP.__abstractmethods__
 
     class NoPlannerSide(TD3Updates, DDPG):
         pass

@@ -13,8 +13,7 @@ from stable_baselines3 import TD3
 from sb3_rlap import RLAP_SOP_TD3
 from sb3_rlap.experiments.benchmark.cli import build_parser
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_OF, accepted_keys
-from sb3_rlap.experiments.hyperparams import algorithms, benchmark_algorithms
-from sb3_rlap.experiments.registry import REGISTRY, zoo_algorithms
+from sb3_rlap.experiments.registry import REGISTRY, algorithms, benchmark_algorithms, zoo_algorithms
 from sb3_rlap.rlap import RLAP, SingleObjectivePlanning
 from tests.conftest import CARTPOLE, tiny_kwargs
 

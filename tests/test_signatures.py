@@ -1,15 +1,16 @@
-"""Explicit constructors: every public algorithm lists its real arguments, typed, each documented once."""
+"""Explicit constructors: every public algorithm lists its real arguments, typed, each documented once where it is
+owned and shown whole in the class's own docstring."""
 
 from __future__ import annotations
 
 import inspect
-import re
 
 import pytest
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 import sb3_rlap
 from sb3_rlap import RLAP_MOP
+from sb3_rlap.common.composition import documented_arguments, parameter_docs
 
 PUBLIC = [getattr(sb3_rlap, name) for name in sb3_rlap.__all__]
 ALGORITHMS = [cls for cls in PUBLIC if isinstance(cls, type) and issubclass(cls, BaseAlgorithm)]
@@ -52,12 +53,33 @@ def test_every_argument_is_named_typed_and_as_its_owner_declares_it(cls: type) -
 
 
 @pytest.mark.parametrize("cls", ALGORITHMS, ids=lambda cls: cls.__name__)
-def test_every_argument_is_documented_once(cls: type) -> None:
-    """Ours once (SB3 documents its own in each of its classes, so by SB3 where we add nothing to say)."""
+def test_every_argument_is_documented_once_where_it_is_owned(cls: type) -> None:
+    """Ours once: by the one class of this package that owns it, else by SB3; SB3 documents its own in each of
+    its classes, and where a mixin of ours changes what an SB3 argument means (``learning_rate``), ours counts."""
     for name in _parameters(cls.__init__):
-        documenting = [klass for klass in cls.__mro__ if re.search(rf":param {name}:", klass.__doc__ or "")]
+        documenting = [klass for klass in cls.__mro__[1:] if name in parameter_docs(klass.__doc__)]
         ours = [klass.__name__ for klass in documenting if klass.__module__.startswith("sb3_rlap")]
         assert len(ours) == 1 or (not ours and documenting), f"{cls.__name__}'s {name} is documented in {ours}"
+
+
+@pytest.mark.parametrize("cls", ALGORITHMS, ids=lambda cls: cls.__name__)
+def test_the_docstring_shows_every_argument_as_its_owner_writes_it(cls: type) -> None:
+    # help(cls), the API pages and IDEs read cls.__doc__: one entry per argument, in the signature's order, each
+    # the owner's own words.
+    own = parameter_docs(cls.__doc__)
+    assert list(own) == list(_parameters(cls.__init__))
+    for name, text in own.items():
+        owner = next(klass for klass in cls.__mro__[1:] if name in parameter_docs(klass.__doc__))
+        assert text == parameter_docs(owner.__doc__)[name], f"{cls.__name__}'s {name} differs from {owner.__name__}'s"
+    assert "critic's" in own["learning_rate"] and ("planning" in own or cls is sb3_rlap.DDPGBaseline)
+
+
+def test_an_argument_nobody_documents_is_refused() -> None:
+    class Undocumented:
+        def __init__(self, mystery: int) -> None: ...
+
+    with pytest.raises(TypeError, match="mystery is documented by none"):
+        documented_arguments(Undocumented)
 
 
 def test_rlap_mop_signature_shows_ddpgs_rlaps_and_mops_arguments() -> None:

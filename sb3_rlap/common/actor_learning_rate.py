@@ -20,6 +20,8 @@ class SeparateActorLearningRate(OffPolicyAlgorithm):
     coefficient), ``actor_learning_rate`` the actor. Nothing else changes, so with equal rates the
     algorithm is SB3's own, bit for bit.
 
+    :param learning_rate: the critic's learning rate or schedule (and SAC's entropy coefficient's); SB3 uses it
+        for every network, here the actor has its own, ``actor_learning_rate``
     :param actor_learning_rate: the actor's learning rate or schedule (``None``: ``learning_rate``, which stays
         the critic's)
     :param kwargs: the SB3 algorithm's arguments

@@ -1,11 +1,16 @@
 """How an algorithm class is put together from mixins and an SB3 algorithm: constructors that pass their
-arguments on by name, and the rule that the SB3 algorithm comes after every mixin."""
+arguments on by name, docstrings that document each argument where it is owned, and the rule that the SB3
+algorithm comes after every mixin."""
 
 from __future__ import annotations
 
-from typing import Any
+import inspect
+import re
+from typing import Any, TypeVar
 
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+T = TypeVar("T")
 
 
 def constructor_arguments(frame_locals: dict[str, Any]) -> dict[str, Any]:
@@ -43,3 +48,44 @@ def check_mixins_first(cls: type, component: type, example: str) -> None:
             f"{component.__name__} class: class {cls.__name__}({', '.join(base.__name__ for base in bases)}) "
             f"({example})."
         )
+
+
+_PARAM = re.compile(r"^(?P<indent>\s*):param (?P<name>\w+):(?P<text>.*)$")
+
+
+def parameter_docs(doc: str | None) -> dict[str, str]:
+    """The ``:param name: text`` entries of a docstring, their continuation lines joined with newlines."""
+    entries: dict[str, list[str]] = {}
+    current: list[str] | None = None
+    indent = 0
+    for line in inspect.cleandoc(doc or "").splitlines():
+        match = _PARAM.match(line)
+        if match:
+            current = entries.setdefault(match["name"], [match["text"].strip()])
+            indent = len(match["indent"])
+        elif current is not None and line.strip() and len(line) - len(line.lstrip()) > indent:
+            current.append(line.strip())
+        else:
+            current = None
+    return {name: "\n    ".join(lines) for name, lines in entries.items()}
+
+
+def documented_arguments(cls: type[T]) -> type[T]:
+    """Class decorator: append to ``cls``'s docstring one ``:param:`` entry per argument of its constructor, in
+    the signature's order, each written where the argument is owned: the nearest class in the method resolution
+    order that documents it (a mixin of this package before the SB3 algorithm, then SB3's own classes), so
+    ``help(cls)``, the API pages and IDEs show the whole contract with every entry written once.
+
+    :raises TypeError: an argument no class documents
+    """
+    sources = [parameter_docs(klass.__doc__) for klass in cls.__mro__[1:]]
+    entries = []
+    for name in inspect.signature(cls.__init__).parameters:
+        if name == "self":
+            continue
+        text = next((docs[name] for docs in sources if name in docs), None)
+        if text is None:
+            raise TypeError(f"{cls.__name__}'s argument {name} is documented by none of its bases: add its :param:")
+        entries.append(f":param {name}: {text}")
+    cls.__doc__ = inspect.cleandoc(cls.__doc__ or "") + "\n\n" + "\n".join(entries) + "\n"
+    return cls

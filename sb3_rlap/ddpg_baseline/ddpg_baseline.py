@@ -12,18 +12,18 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
-from sb3_rlap.common.composition import constructor_arguments
+from sb3_rlap.common.composition import constructor_arguments, documented_arguments
 
 SelfDDPGBaseline = TypeVar("SelfDDPGBaseline", bound="DDPGBaseline")
 
 
+@documented_arguments
 class DDPGBaseline(SeparateActorLearningRate, DDPG):
     """SB3's ``DDPG`` (its policy, buffer and update, n-step returns included) plus ``actor_learning_rate``.
 
-    It shares no code with RLAP, so a change to RLAP cannot change the baseline it is compared with.
-    With ``actor_learning_rate == learning_rate`` it is SB3's ``DDPG`` bit for bit. Arguments, each documented
-    once: SB3 ``DDPG``'s (``policy`` to ``device``; ``learning_rate`` is the critic's) and ``actor_learning_rate``
-    (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`).
+    It shares none of RLAP's planning, reward learning or updates (only ``SeparateActorLearningRate``), so a
+    change to them cannot change the baseline RLAP is compared with. With ``actor_learning_rate ==
+    learning_rate`` it is SB3's ``DDPG`` bit for bit.
     """
 
     def __init__(

@@ -173,7 +173,7 @@ class MOCartPoleV1Env(MOCartPoleEnv):
 
     Registered as ``sb3_rlap/mo-cartpole-v1`` (this class) and ``sb3_rlap/MOCartPole-v1`` (scalarised). Only
     constructor defaults differ from :class:`MOCartPoleEnv` (v0); every argument can still be overridden.
-    The constants the paper does not give were re-chosen (issue 12, ``docs/calibration.md``,
+    The constants the paper does not give were re-chosen (``docs/calibration.md``,
     search script ``benchmarks/calibration/calibrate_cartpole.py``):
 
     - ``max_force = 80 N`` (v0: 30 N), ``dt = 0.01 s`` (100 Hz, RK4; v0: 0.02 s) and ``init_noise = 0.02``

@@ -560,7 +560,7 @@ class MOPalpationEnv(gym.Env):
 
 
 class MOPalpationV1Env(MOPalpationEnv):
-    """Palpation-v1: v0 with the constants closest to the paper's DDPG level (issue 12, ``docs/calibration.md``).
+    """Palpation-v1: v0 with the constants closest to the paper's DDPG level (``docs/calibration.md``).
 
     Registered as ``sb3_rlap/mo-palpation-v1`` (this class) and ``sb3_rlap/Palpation-v1`` (scalarised). Only two
     constructor defaults differ from :class:`MOPalpationEnv` (v0): ``bound_normal = 10 mm`` (v0: 5 mm) and
@@ -596,7 +596,7 @@ def proportional_controller(obs: np.ndarray, env: gym.Env, gain: float = 1.0) ->
 
 
 class MOPalpationV2Env(MOPalpationV1Env):
-    """Palpation-v2: the paper's success and its confined area (issue 20, ``docs/palpation.md``).
+    """Palpation-v2: the paper's success and its confined area (``docs/palpation.md``).
 
     Registered as ``sb3_rlap/mo-palpation-v2`` (this class) and ``sb3_rlap/Palpation-v2`` (scalarised). The physics
     and rewards are v1's. One constant differs, from the DDPG-only calibration to the paper's DDPG SR under the

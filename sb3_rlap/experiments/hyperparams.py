@@ -12,24 +12,9 @@ from typing import Any
 import numpy as np
 import torch as th
 import yaml
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 HYPERPARAMS_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "hyperparams")
-
-
-def algorithms() -> dict[str, type[BaseAlgorithm]]:
-    """The algorithms of this package by their rl-zoo3 names (``ddpg`` is the paper's baseline)."""
-    from sb3_rlap.experiments.registry import zoo_algorithms
-
-    return {name: entry.cls for name, entry in zoo_algorithms().items()}
-
-
-def benchmark_algorithms() -> dict[str, type[BaseAlgorithm]]:
-    """Everything the benchmark can train: this package's algorithms and SB3's TD3 and SAC."""
-    from sb3_rlap.experiments.registry import REGISTRY
-
-    return {name: entry.cls for name, entry in REGISTRY.items()}
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[str, Any]:

@@ -73,3 +73,13 @@ REGISTRY: dict[str, Algorithm] = {
 def zoo_algorithms() -> dict[str, Algorithm]:
     """The entries registered with rl-zoo3: this package's classes (those with a sampler)."""
     return {name: entry for name, entry in REGISTRY.items() if entry.sampler is not None}
+
+
+def algorithms() -> dict[str, type[BaseAlgorithm]]:
+    """The algorithms of this package by their rl-zoo3 names (``ddpg`` is the paper's baseline)."""
+    return {name: entry.cls for name, entry in zoo_algorithms().items()}
+
+
+def benchmark_algorithms() -> dict[str, type[BaseAlgorithm]]:
+    """Everything the benchmark can train: this package's algorithms and SB3's TD3 and SAC."""
+    return {name: entry.cls for name, entry in REGISTRY.items()}

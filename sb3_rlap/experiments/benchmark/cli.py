@@ -15,7 +15,7 @@ from sb3_rlap.experiments.benchmark.report import render_table, write_report
 from sb3_rlap.experiments.benchmark.robust_stats import BOOTSTRAP_REPS
 from sb3_rlap.experiments.benchmark.runner import RunSpec, StalePolicy, check_finished, provenance, run_all
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, PAPER_ALGOS, parse_set, resolve_hyperparams
-from sb3_rlap.experiments.hyperparams import benchmark_algorithms
+from sb3_rlap.experiments.registry import benchmark_algorithms
 from sb3_rlap.rlap import RLAP
 
 DESCRIPTION = """\

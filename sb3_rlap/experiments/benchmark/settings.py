@@ -25,8 +25,7 @@ from typing import Any
 
 import yaml
 
-from sb3_rlap.experiments.hyperparams import benchmark_algorithms
-from sb3_rlap.experiments.registry import REGISTRY
+from sb3_rlap.experiments.registry import REGISTRY, benchmark_algorithms
 
 # The registry's algorithms in its order (that of the tables and figures), their labels and t-test pairs.
 ALGO_ORDER = tuple(REGISTRY)
