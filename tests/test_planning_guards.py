@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import torch as th
 
-from sb3_rlap import RLAP_MOP, RLAP_MOP_TD3
+from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3
 from sb3_rlap.rlap.decision import PLANNING_PRESETS
-from sb3_rlap.rlap.imitation import conservative_q
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 
@@ -63,21 +62,45 @@ def test_the_trust_region_keeps_plans_near_the_policy() -> None:
 
 
 def test_acceptance_executes_only_plans_the_critic_prefers() -> None:
-    model, recorder = trained(plan_acceptance="q")
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    class Windows(KVWriter):
+        """Each dumped window's rejected fraction, beside how many plans the recorder had seen by then."""
+
+        def __init__(self, recorder: Recorder) -> None:
+            self.recorder, self.rows = recorder, []
+
+        def write(self, key_values, key_excluded, step=0) -> None:
+            self.rows.append((len(self.recorder.accepted), key_values.get("rlap/plan_rejected_fraction")))
+
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(plan_acceptance="q"))
+    recorder = model.plan_listener = Recorder(model)
+    windows = Windows(recorder)
+    model.set_logger(Logger(None, [windows]))
+    model.learn(300, log_interval=1)
     accepted = np.array(recorder.accepted)
     q = np.array(recorder.q)
     np.testing.assert_array_equal(accepted, q[:, 0] > q[:, 1])
     assert 0 < accepted.sum() < len(accepted)  # some of each in this run
     np.testing.assert_allclose(stored(model, recorder)[accepted], np.array(recorder.planned)[accepted], atol=1e-6)
     assert model.total_planned_steps == accepted.sum()
-    assert 0 < model.logger.name_to_value.get("rlap/plan_rejected_fraction", 0.5) < 1
+    # The logged fraction is each window's share of rejected plans (a window without plans logs none).
+    start, logged = 0, 0
+    for end, fraction in windows.rows:
+        if end > start:
+            assert fraction == pytest.approx(1 - accepted[start:end].mean()), (start, end)
+            logged += 1
+        else:
+            assert fraction is None
+        start = end
+    assert logged > 1
 
 
 def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(imitation_filter="q"))
     obs = th.zeros(2, 4)
     planned, actor = th.tensor([[0.5], [-0.5]]), th.tensor([[0.0], [0.0]])
-    q = conservative_q(model.critic, obs, planned) > conservative_q(model.critic, obs, actor)
+    q = model._critic_value(obs, planned) > model._critic_value(obs, actor)
     term, _ = model._msd_term(actor, obs, planned)
     expected = model.current_msd_coef * ((actor - planned) ** 2).sum(dim=1).mul(q).mean()
     assert th.isclose(term, expected)
@@ -86,11 +109,16 @@ def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
     assert th.isclose(unfiltered, model.current_msd_coef * th.tensor(0.25))
 
 
-def test_the_conservative_q_is_the_minimum_over_the_critics() -> None:
-    model = RLAP_MOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs())
+def test_actions_are_judged_by_the_value_the_actor_maximises() -> None:
+    # TD3's actor maximises its first critic, SAC's the minimum over both: the planner, the guards, the imitation
+    # filter and the critic's trust all judge by that one value.
     obs, actions = th.randn(5, 4), th.rand(5, 1) * 2 - 1
-    both = th.cat(model.critic(obs, actions), dim=1)
-    assert th.equal(conservative_q(model.critic, obs, actions), both.min(dim=1).values)
+    td3 = RLAP_MOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    assert th.equal(td3._critic_value(obs, actions), td3.critic.q1_forward(obs, actions).squeeze(-1))
+    assert not th.equal(td3._critic_value(obs, actions), th.cat(td3.critic(obs, actions), dim=1).min(dim=1).values)
+    assert td3.planning_model.q_value == td3._critic_value
+    sac = RLAP_MOP_SAC("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    assert th.equal(sac._critic_value(obs, actions), th.cat(sac.critic(obs, actions), dim=1).min(dim=1).values)
 
 
 def test_the_default_is_the_paper_and_guarded_plans() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import glob
 import os
 
@@ -44,7 +45,7 @@ def test_learn_plans_and_the_msd_term_moves_the_actor(algo, n_envs, tmp_path):
     log = np.genfromtxt(tmp_path / "progress.csv", delimiter=",", names=True, deletechars="")
     assert np.nanmax(log["rlap/msd_loss"]) > 0
     assert np.nanmax(log["rlap/planned_fraction"]) > 0
-    assert np.nanmin(log["rlap/reward_model_loss"]) >= 0
+    assert np.nanmin(log["rlap/reward_model_loss"]) > 0
 
     # The same run without the MSD term ends with a different actor.
     no_msd = algo("MlpPolicy", make_vec_env(CARTPOLE, n_envs=n_envs, seed=0), **tiny_kwargs(msd_coef=0.0))
@@ -132,8 +133,16 @@ def test_save_load_round_trip(algo, tmp_path):
 
 def test_single_observation_predict_with_planning():
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
-    action, _ = model.predict(np.array([0.29, 0.0, 0.0, 0.0], dtype=np.float32), deterministic=True, plan=True)
-    assert action.shape == (1,) and -1.0 <= action[0] <= 1.0
+    obs = np.array([0.29, 0.0, 0.0, 0.0], dtype=np.float32)  # in the dangerous region
+    stream = copy.deepcopy(model.inference_planner_rng)  # the numbers predict's planner is about to draw
+    action, _ = model.predict(obs, deterministic=True, plan=True)
+    own, _ = model.predict(obs, deterministic=True)
+    assert action.shape == own.shape == (1,)
+    # The planner's action for that state (the paper mode executes every plan), not the policy's.
+    planned, rows, _ = model._plan(obs[None], model.policy.scale_action(own[None]), stream)
+    assert list(rows) == [0]
+    np.testing.assert_array_equal(action, model.policy.unscale_action(planned)[0])
+    assert not np.allclose(action, own, atol=1e-3)
 
 
 def test_tensorboard_event_file_holds_the_rlap_scalars(tmp_path):

@@ -137,24 +137,35 @@ def test_nan_loss_stops_training_with_a_clear_error():
 
 # ------------------------------------------------------------------------------------ VecNormalize
 def test_danger_is_judged_on_raw_observations_and_the_planner_sees_normalised_ones():
-    env = VecNormalize(make_vec_env(CARTPOLE, n_envs=1, seed=0), norm_reward=False)
+    env = VecNormalize(make_vec_env(CARTPOLE, n_envs=1, seed=0), norm_reward=False, clip_obs=1.0)
     model = RLAP_MOP("MlpPolicy", env, **tiny_kwargs(learning_starts=0))
     # Statistics that map the raw angle 0.29 (in danger) to a normalised 0.0 (looks safe).
     env.obs_rms.mean = np.array([0.29, 0.0, 0.0, 0.0])
     env.obs_rms.var = np.ones(4)
-    raw = np.array([[0.29, 0.0, 0.0, 0.0]])
-    model._last_obs = env.normalize_obs(raw).astype(np.float32)
+
+    def step_from(raw: np.ndarray) -> None:
+        # What SB3's collect_rollouts holds: the observation before VecNormalize and the normalised one.
+        model._last_original_obs = raw
+        model._last_obs = env.normalize_obs(raw).astype(np.float32)
+        model._sample_action(0, None, 1)
+
     seen = []
     planner_plan = model.planner.plan
     model.planner.plan = lambda obs, *args: seen.append(obs.clone()) or planner_plan(obs, *args)
-    model._sample_action(0, None, 1)
+    raw = np.array([[0.29, 0.0, 0.0, 0.0]])
+    step_from(raw)
     assert len(seen) == 1  # planned although the normalised observation is at the centre
     np.testing.assert_allclose(seen[0].numpy(), model._last_obs, atol=1e-6)  # ... on the normalised one
     np.testing.assert_allclose(model.planned_pairs.pairs()[0], raw, atol=1e-5)  # pairs kept raw
     # And a raw-safe observation that normalises far out does not plan.
-    model._last_obs = env.normalize_obs(np.zeros((1, 4))).astype(np.float32)
-    model._sample_action(0, None, 1)
+    step_from(np.zeros((1, 4)))
     assert len(seen) == 1
+    # VecNormalize's clip: with std 0.01 the raw angle 0.29 normalises to 29, clipped to 1, which unnormalises to
+    # a safe 0.01: judged on the observation before VecNormalize, it plans.
+    env.obs_rms.mean, env.obs_rms.var = np.zeros(4), np.full(4, 1e-4)
+    assert abs(env.unnormalize_obs(env.normalize_obs(raw))[0, 0]) < 0.02
+    step_from(raw)
+    assert len(seen) == 2
 
 
 def test_learn_with_vecnormalize():

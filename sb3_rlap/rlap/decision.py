@@ -19,11 +19,11 @@ from sb3_rlap.common.buffers import PlannedPairsBuffer
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.rlap.critic_trust import CriticTrust
-from sb3_rlap.rlap.imitation import conservative_q
+from sb3_rlap.rlap.search_memory import SearchMemory
 
 #: ``planning=``: what RLAP does with a plan. ``"paper"`` is Pan et al.'s algorithm: every plan executed and
 #: imitated; ``"guarded"`` executes, stores and imitates a plan only where the critic prefers it to the policy's
-#: own action (the minimum over the critics), the Q-filter of Nair et al. 2018 applied to both; ``"auto"`` has the
+#: own action, the Q-filter of Nair et al. 2018 applied to both; ``"auto"`` has the
 #: guarded mode's guards, in force only while the critic is trusted (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`:
 #: it ranks the replay buffer's transitions as their realised returns do), the paper's behaviour otherwise. The
 #: other arguments of the guard (``execute_plans``, ``trust_region``, ``plan_acceptance``, ``imitation_filter``)
@@ -83,6 +83,9 @@ class DecisionModule(OffPolicyAlgorithm):
     sizes and the plans the acceptance test rejected (:meth:`_decision_stats`).
     """
 
+    # Set by RLAP, which owns the arguments and checks them together before any part is built
+    # (RLAP.__init__: the arguments and training state; RLAP._setup_model: the parts built from them), or by the
+    # SB3 algorithm (policy, critic) and the base side (_critic_value). The decision module reads them.
     policy: Any
     critic: Any
     planner: Planner
@@ -104,7 +107,10 @@ class DecisionModule(OffPolicyAlgorithm):
     plan_listener: Any
     planner_fallbacks: int
     total_planned_steps: int
-    _count_blind: Callable[[th.Tensor], None]
+    warm_generations: int | None
+    search_memory: SearchMemory
+    _count_blind: Callable[[th.Tensor], None]  # the reward learner's
+    _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
 
     def _reset_decision_stats(self) -> None:
         self._decision_steps = 0
@@ -143,13 +149,13 @@ class DecisionModule(OffPolicyAlgorithm):
         return Guards(self.trust_region, self.plan_acceptance, self.imitation_filter)
 
     def _estimate_critic_trust(self) -> None:
-        """Re-estimate :attr:`critic_trust` from the replay buffer (the minimum over the critics, as the guards)."""
+        """Re-estimate :attr:`critic_trust` from the replay buffer."""
         normalize = self._vec_normalize_env.normalize_obs if self._vec_normalize_env is not None else None
         self.critic_trust.update(
             self.num_timesteps,
             self.replay_buffer,  # type: ignore[arg-type]
             self.gamma,
-            q_value=lambda obs, actions: conservative_q(self.critic, obs, actions),
+            q_value=self._critic_value,
             policy_action=lambda obs: self.policy._predict(obs, deterministic=True),
             to_network=(lambda obs: obs) if normalize is None else normalize,  # type: ignore[arg-type]
             device=self.device,
@@ -173,6 +179,7 @@ class DecisionModule(OffPolicyAlgorithm):
         policy_actions: np.ndarray,
         rng: np.random.Generator,
         check_blind: bool = False,
+        envs: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Scaled actions for ``obs`` in danger: the planner's, clipped to the scaled action box ``[-1, 1]`` as SB3
         clips its own, or the policy's where planning fails (a NaN or inf plan, or reward model output).
@@ -181,6 +188,7 @@ class DecisionModule(OffPolicyAlgorithm):
         :param policy_actions: the scaled actions to fall back to, ``(k, d)``
         :param rng: the stream the search draws from
         :param check_blind: count (and warn once about) objectives the model cannot tell actions apart by
+        :param envs: the env of each row, during training (``warm_generations`` resumes their previous searches)
         :return: the actions, the rows that were planned, and the summed Pareto-set size of those
         """
         actions = policy_actions.copy()
@@ -191,13 +199,23 @@ class DecisionModule(OffPolicyAlgorithm):
             obs_tensor = th.as_tensor(obs[finite], dtype=th.float32, device=self.device)
             with th.no_grad():
                 warm = th.as_tensor(policy_actions[finite], device=self.device) if self.warm_start else None
-                result = self.planner.plan(obs_tensor, self.planning_model, rng, warm)
-                # A planner (planner_class= is public) may return actions outside the box; NaN stays NaN.
-                plans = np.clip(np.asarray(result.actions, dtype=np.float32), -1.0, 1.0)
+                result = self.search_memory.plan(
+                    self.planner,
+                    obs_tensor,
+                    self.planning_model,
+                    rng,
+                    warm,
+                    None if envs is None else envs[finite],
+                    self.warm_generations,
+                )
+                # A planner (planner_class= is public) may return actions outside the box: clipped, as SB3 clips
+                # its own; a NaN or inf plan is a failed search, not a plan at the box's edge.
+                raw_plans = np.asarray(result.actions, dtype=np.float32)
+                plans = np.clip(raw_plans, -1.0, 1.0)
                 predicted = self.reward_model(obs_tensor, th.as_tensor(plans, device=self.device))
                 if check_blind:
                     self._count_blind(obs_tensor)
-            valid = np.isfinite(plans).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
+            valid = np.isfinite(raw_plans).all(axis=1) & th.isfinite(predicted).all(dim=1).cpu().numpy()
             rows = rows[valid]
             actions[rows] = plans[valid]
             pareto_total = int(result.pareto_sizes[valid].sum())
@@ -224,12 +242,13 @@ class DecisionModule(OffPolicyAlgorithm):
             return action, buffer_action
         assert self._last_obs is not None and self.planner_rng is not None and self.planned_pairs is not None
         obs = np.asarray(self._last_obs)
-        raw_obs = self._raw_obs(obs)
+        # SB3 keeps the observation before VecNormalize (whose clip unnormalize_obs cannot undo) for the buffer.
+        raw_obs = self._raw_obs(obs) if self._vec_normalize_env is None else np.asarray(self._last_original_obs)
         danger = np.flatnonzero(self.danger_region(raw_obs))
         if len(danger):
             start = time.perf_counter()
             planned, rows, pareto_total = self._plan(
-                obs[danger], buffer_action[danger], self.planner_rng, check_blind=True
+                obs[danger], buffer_action[danger], self.planner_rng, check_blind=True, envs=danger
             )
             self._pareto_total += pareto_total
             self._pareto_states += len(rows)
@@ -255,8 +274,8 @@ class DecisionModule(OffPolicyAlgorithm):
         :param planned: their scaled actions (planned in ``rows``), ``(k, d)``
         :param rows: the rows that were planned
         :param guards: the guards to apply
-        :return: the (clipped) actions, the policy's own, the critic's value of either (the minimum over the
-            critics) and, per row of ``rows``, whether its plan is accepted
+        :return: the (clipped) actions, the policy's own, the critic's value of either and, per row of ``rows``,
+            whether its plan is accepted
         """
         obs_tensor = th.as_tensor(obs, dtype=th.float32, device=self.device)
         with th.no_grad():
@@ -264,8 +283,8 @@ class DecisionModule(OffPolicyAlgorithm):
             if math.isfinite(guards.trust_region):
                 planned = planned.copy()
                 planned[rows] = np.clip(planned[rows], own[rows] - guards.trust_region, own[rows] + guards.trust_region)
-            q_plan = conservative_q(self.critic, obs_tensor, th.as_tensor(planned, device=self.device)).cpu().numpy()
-            q_own = conservative_q(self.critic, obs_tensor, th.as_tensor(own, device=self.device)).cpu().numpy()
+            q_plan = self._critic_value(obs_tensor, th.as_tensor(planned, device=self.device)).cpu().numpy()
+            q_own = self._critic_value(obs_tensor, th.as_tensor(own, device=self.device)).cpu().numpy()
         accepted = np.ones(len(rows), dtype=bool)
         if guards.plan_acceptance == "q":
             accepted = q_plan[rows] > q_own[rows] + self.acceptance_margin

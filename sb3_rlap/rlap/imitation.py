@@ -14,11 +14,6 @@ from sb3_rlap.common.buffers import PlannedPairsBuffer
 from sb3_rlap.rlap.losses import checked
 
 
-def conservative_q(critic: Any, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-    """The minimum over an SB3 critic's Q-networks (DDPG's one, TD3's and SAC's two), shape ``(N,)``."""
-    return th.cat(critic(obs, actions), dim=1).min(dim=1).values
-
-
 class Imitation(OffPolicyAlgorithm):
     """The actor's imitation of the planned actions in :class:`sb3_rlap.rlap.RLAP` (a mixin).
 
@@ -26,6 +21,7 @@ class Imitation(OffPolicyAlgorithm):
     planned pairs, is training state that ``save()`` carries.
     """
 
+    # Set by RLAP (its arguments, lambda and the planned pairs: saved with the model) and the SB3 algorithm.
     actor: Any
     critic: Any
     planned_pairs: PlannedPairsBuffer | None
@@ -33,6 +29,7 @@ class Imitation(OffPolicyAlgorithm):
     msd_coef_growth: float
     imitation_gated_off: bool
     guards: Callable[[], Any]  # the decision module's guards in force (their imitation_filter)
+    _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
     _msd_episodes_seen: int
     _imitated_fraction: list[float]  # per gradient step with imitation_filter='q', since the last train() log
 
@@ -61,8 +58,8 @@ class Imitation(OffPolicyAlgorithm):
         squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
         if self.guards().imitation_filter == "q":
             with th.no_grad():
-                better = conservative_q(self.critic, planned_obs, planned_actions) > conservative_q(
-                    self.critic, planned_obs, actor_actions.detach()
+                better = self._critic_value(planned_obs, planned_actions) > self._critic_value(
+                    planned_obs, actor_actions.detach()
                 )
             self._imitated_fraction.append(better.float().mean().item())
             squared = squared * better

@@ -33,11 +33,25 @@ from sb3_rlap.common.danger_region import DangerRegion, FeatureFunction
 from sb3_rlap.common.env_util import scalarize_mo_env
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import validate_reward_transform
-from sb3_rlap.planners import Planner, PlanningModel, backend_planner
+from sb3_rlap.common.user_warnings import warn_at_caller
+from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel, backend_planner
 from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.decision import DecisionModule, resolve_guards
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
+from sb3_rlap.rlap.search_memory import SearchMemory, resumable
+
+#: The planner is warned about (once per model) when it runs at more than PLANNED_SHARE_ALARM of the steps over a
+#: span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
+PLANNED_SHARE_ALARM = 0.25
+PLANNED_SHARE_STEPS = 1000
+#: One plan's cost in steps of SB3's DDPG (its learn() time per step), measured by benchmarks/planner_speed.py
+#: (benchmarks/planner_speed_result.txt, "Plan time", batch 1): population 50 x 20 generations, the cart-pole's
+#: reward model and critic with net_arch=[50], one CPU thread. Keyed by (planner kind, planner_backend).
+PLAN_COST_DDPG_STEPS = {("mop", "torch"): 2.5, ("mop", "pymoo"): 19.2, ("sop", "torch"): 1.4, ("sop", "pymoo"): 16.4}
+#: What RLAP's gradient step (the reward-model step and the imitation term) adds per training step, in DDPG steps
+#: (the same file: +0.32 to +0.38 on the 95 % of steps that train).
+GRADIENT_COST_DDPG_STEPS = 0.3
 
 
 class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate):
@@ -46,7 +60,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     An RLAP class lists its bases as the planner side (:class:`~sb3_rlap.rlap.SingleObjectivePlanning`,
     :class:`~sb3_rlap.rlap.MultiObjectivePlanning`: :meth:`_make_planner`), the base side
     (:class:`~sb3_rlap.rlap.TD3Updates`, :class:`~sb3_rlap.rlap.SACUpdates`: ``train()`` and
-    :meth:`_planning_q_value`), then the SB3 algorithm (``DDPG``, ``TD3``, ``SAC``); another order fails where
+    :meth:`_critic_value`), then the SB3 algorithm (``DDPG``, ``TD3``, ``SAC``); another order fails where
     the class is defined. Its arguments are the SB3 algorithm's (``learning_rate`` is the critic's),
     ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`), the
     planner side's, and these, documented here once for every RLAP class:
@@ -76,8 +90,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         an objective is declared ``>= 0`` and its rewards before the first fit are all ``> 0``, standardised
         targets elsewhere), ``"log"``, ``"standardize"``, ``"none"`` (the paper's) or ``"sigmoid"``, for all
         objectives or as a list with one per objective (see :mod:`sb3_rlap.common.reward_model`)
-    :param reward_learning_rate: the reward model's learning rate (``None``: ``policy_kwargs``'s
-        ``reward_learning_rate``, else the paper's Adam default 1e-3)
+    :param reward_learning_rate: the reward model's learning rate (the paper's Adam default 1e-3)
     :param warm_start: seed part of the planner's initial population with the policy's action
         (off by default, as in the paper)
     :param danger_features: bounded features of the raw observation that also define the dangerous region, a
@@ -95,8 +108,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param trust_region: ``delta``: clip each planned action to ``pi(s) +- delta`` in the scaled action box
         ``[-1, 1]^d`` (``pi(s)`` the deterministic policy's action); ``inf`` (the paper): no clip
     :param plan_acceptance: ``"always"`` (the paper) executes and imitates every plan; ``"q"`` only those the
-        critic prefers to the policy's own action, ``Q(s, plan) > Q(s, pi(s)) + acceptance_margin`` (the
-        minimum over the critics: conservative on TD3 and SAC); elsewhere the base's own action is executed
+        critic prefers to the policy's own action, ``Q(s, plan) > Q(s, pi(s)) + acceptance_margin`` (Q the
+        value the base's actor maximises: TD3's first critic, SAC's minimum); elsewhere the base's own action is
+        executed
     :param acceptance_margin: the margin of ``plan_acceptance="q"``
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
@@ -107,6 +121,12 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`), is at least this
     :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
     :param trust_freq: environment steps between two estimates of the critic's trust
+    :param warm_generations: warm-started searches: where an env's previous step was planned too (and did not end
+        its episode), its search resumes from that search's final population (NSGA-II's survivors, the GA's best
+        ``P``), re-evaluated at the new state, and runs this many generations of offspring instead of
+        ``n_generations`` (0: the plan is chosen from that population), during training (``predict(plan=True)``
+        searches afresh); ``None`` (the default, the paper's): every search starts afresh
+        (:mod:`sb3_rlap.rlap.search_memory`)
     :param kwargs: the SB3 algorithm's other arguments and ``actor_learning_rate``
     """
 
@@ -141,7 +161,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         planner_backend: str = "pymoo",
         planner_class: Callable[..., Planner] | None = None,
         reward_transform: str | list[str] = "auto",
-        reward_learning_rate: float | None = None,
+        reward_learning_rate: float = 1e-3,
         warm_start: bool = False,
         planning: str = "paper",
         execute_plans: bool | None = None,
@@ -152,6 +172,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         trust_threshold: float = 0.5,
         trust_window: int = 2000,
         trust_freq: int = 1000,
+        warm_generations: int | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -187,18 +208,19 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             raise TypeError(
                 f"planner_class must be a Planner subclass or a function returning a planner, got {planner_class!r}"
             )
+        integer = isinstance(warm_generations, (int, np.integer)) and not isinstance(warm_generations, bool)
+        if warm_generations is not None and not (integer and warm_generations >= 0):
+            raise ValueError(f"warm_generations must be None or an integer >= 0, got {warm_generations!r}")
         if msd_coef < 0 or msd_coef_growth <= -1:
             raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
         # Copies: the caller's dicts stay as they were (and can be reused for another model).
         policy_kwargs = dict(policy_kwargs or {})
-        if reward_learning_rate is not None:
-            given = policy_kwargs.get("reward_learning_rate", reward_learning_rate)
-            if given != reward_learning_rate:
-                raise ValueError(
-                    f"reward_learning_rate={reward_learning_rate} and policy_kwargs['reward_learning_rate']={given} "
-                    "disagree: pass one of them"
-                )
-            policy_kwargs["reward_learning_rate"] = reward_learning_rate
+        if "reward_learning_rate" in policy_kwargs:
+            raise ValueError(
+                f"policy_kwargs['reward_learning_rate']={policy_kwargs['reward_learning_rate']}: the reward model's "
+                "learning rate is the algorithm's argument, reward_learning_rate=, not the policy's"
+            )
+        policy_kwargs["reward_learning_rate"] = reward_learning_rate
         super().__init__(
             policy,
             made,  # type: ignore[arg-type]
@@ -232,6 +254,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.acceptance_margin = acceptance_margin
         self.imitation_filter = guards["imitation_filter"]
         self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold)
+        self.warm_generations = None if warm_generations is None else int(warm_generations)
+        # Training state (saved): each env's final population of the previous step, for warm_generations.
+        self.search_memory = SearchMemory()
         # Called with every batch of planned states before they are executed (the planner audit's hook).
         self.plan_listener: Any = None
         # Set by the audit with gate_imitation=True while it finds the plans no better than pi(s).
@@ -248,6 +273,10 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self._reset_planner_stats()
         self.planner_fallbacks = 0
         self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
+        # The planned-share alarm: given once per model; the steps decided and planned since its last verdict.
+        self.planned_share_warned = False
+        self._share_decided = 0
+        self._share_planned = 0
         if _init_setup_model:
             self._setup_model()
 
@@ -305,6 +334,11 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.state_bounds = self.danger_region.bounds
         self.feature_bounds = self.danger_region.feature_bounds
         self.planner = self._make_planner()
+        if self.warm_generations is not None and not resumable(self.planner):
+            raise ValueError(
+                f"warm_generations={self.warm_generations} resumes searches, but {type(self.planner).__name__} "
+                "cannot resume one (it does not implement Planner.resume): pass warm_generations=None"
+            )
         if self.planned_pairs is None:
             action_dim = int(np.prod(self.action_space.shape))  # type: ignore[arg-type]
             self.planned_pairs = PlannedPairsBuffer(self.planned_batch_size, obs_space.shape[0], action_dim)
@@ -320,7 +354,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.planning_model = PlanningModel(
             predict_rewards=self.reward_model,
             to_rewards=lambda values: self.targets().untransform(values),
-            q_value=self._planning_q_value,
+            q_value=self._critic_value,
         )
         self._imitated_fraction = []
 
@@ -331,13 +365,21 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         with :meth:`_build_planner`."""
 
     @abstractmethod
-    def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """The base side's critic value the planner's Q-filter ranks candidates by, shape ``(N,)``."""
+    def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The critic's value of actions, shape ``(N,)``: the value the base's actor maximises (DDPG's and TD3's
+        first critic, SAC's minimum over its two). One rule for every judgement of an action: the planner's
+        Q-filter, the acceptance test, the imitation filter and the critic's trust; a plan is compared with
+        ``pi(s)`` on the objective ``pi`` itself follows."""
 
     def _optimised_objectives(self) -> tuple[list[int], str]:
         """The objectives the planner optimises, and how to leave one out (for the unfitted-objective warning)."""
         assert self.reward_dim is not None
         return list(range(self.reward_dim)), "leave it out of the planner's objectives"
+
+    def _primary_objectives(self) -> tuple[list[int], str]:
+        """The objectives the planner's choice rests on, which the unfitted-objective warning never advises to
+        leave out, and what makes them primary (the variant's argument); default none."""
+        return [], ""
 
     def _build_planner(self, backends: Mapping[str, type[Planner]], **arguments: Any) -> Planner:
         """``planner_class`` (else ``planner_backend``'s class among ``backends``) built with ``arguments``."""
@@ -360,7 +402,6 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             "_declared_low",
             "_targets",
             "_imitated_fraction",
-            "_soft_update",
             "plan_listener",
             "imitation_gated_off",
         ]
@@ -377,12 +418,28 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, Any]:
+        env_reset = reset_num_timesteps or self._last_obs is None
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        if env_reset:  # SB3 reset the envs: no search to resume
+            self.search_memory.clear()
         # lambda keeps growing across learn() calls; only episodes finished from now on count.
         self._msd_episodes_seen = self._episode_num
         if self._vec_normalize_env is not None and self._vec_normalize_env.norm_obs:
             self.observations_normalized = True
         return result
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: np.ndarray | dict[str, np.ndarray],
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        # Once per environment step: this step's searches are the ones the next step resumes.
+        self.search_memory.end_step(dones)
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         """As SB3's; an MO-Gymnasium env is wrapped in ``LinearReward`` first, as at construction."""
@@ -394,18 +451,61 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self._reset_blind_counts()
 
     def planner_stats(self) -> dict[str, float]:
-        """The ``rlap/*`` scalars of the window since the last log dump."""
+        """The ``rlap/*`` scalars of the window since the last log dump; no side effect (the alarms on them are
+        raised where they are logged, :meth:`dump_logs`)."""
         stats = self._decision_stats()
         stats["rlap/msd_coef"] = self.current_msd_coef
         stats.update(self._reward_fit_stats(self._planned_steps))
-        fit = self.fit_quality()
-        stats.update(fit)
-        self._warn_unfitted(fit, *self._optimised_objectives())
+        stats.update(self.fit_quality())
         return stats
 
     def dump_logs(self) -> None:
         self._grow_msd_coef()
-        for key, value in self.planner_stats().items():
+        stats = self.planner_stats()
+        for key, value in stats.items():
             self.logger.record(key, value)
+        self._warn_unfitted(stats, *self._optimised_objectives(), *self._primary_objectives())
+        self._warn_planned_share()
         self._reset_planner_stats()
         super().dump_logs()
+
+    def _plan_cost(self) -> float | None:
+        """A plan's measured cost in DDPG steps (:data:`PLAN_COST_DDPG_STEPS`); ``None`` for a ``planner_class``."""
+        if self.planner_class is not None:
+            return None
+        kind = "mop" if isinstance(self.planner, MultiObjectivePlanner) else "sop"
+        return PLAN_COST_DDPG_STEPS.get((kind, self.planner_backend))
+
+    def _warn_planned_share(self) -> None:
+        """Warn once per model where the planner ran at more than ``PLANNED_SHARE_ALARM`` of the steps decided over
+        a span of at least ``PLANNED_SHARE_STEPS`` of them (log windows summed until there are as many): what it
+        costs and which arguments plan less. Called at every log dump, before the window's counts are reset; the
+        warning names the line of the user's call (``model.learn(...)``)."""
+        self._share_decided += self._decision_steps
+        self._share_planned += self._planned_steps + self._rejected_steps  # a rejected plan was searched too
+        if self._share_decided < PLANNED_SHARE_STEPS:
+            return
+        share, decided = self._share_planned / self._share_decided, self._share_decided
+        self._share_decided = self._share_planned = 0
+        if share <= PLANNED_SHARE_ALARM or self.planned_share_warned:
+            return
+        self.planned_share_warned = True
+        cost = self._plan_cost()
+        if cost is None:
+            price = "the plans of a planner_class are not measured here: compare rlap/planner_ms with a DDPG step"
+        else:
+            price = (
+                f"a planned step costs about {cost:g} DDPG steps with the {self.planner_backend} planner "
+                f"(population 50 x 20 generations, net_arch=[50], one CPU thread: benchmarks/planner_speed_result.txt; "
+                f"this model's is {self.population_size} x {self.n_generations}), so training runs at about "
+                f"{1.0 + GRADIENT_COST_DDPG_STEPS + share * cost:.1f}x DDPG's time"
+            )
+            if self.planner_backend != "torch":
+                price += " (planner_backend='torch' plans several times faster)"
+        warn_at_caller(
+            f"RLAP planned at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
+            f"rlap/planned_fraction counts the executed plans): {price}, and on those steps the planner, not the "
+            f"policy, acts. To plan less, raise danger_fraction (now {self.danger_fraction:g}: planning starts at "
+            "that share of a bound's half-width) or widen state_bounds / feature_bounds, and bound only what the task "
+            "must avoid (docs/own_env.md, 'Choosing the bounds'). Warned once."
+        )

@@ -4,8 +4,8 @@ Two choices the paper (DDPG only) could not make:
 
 - the MSD term pulls SAC's *deterministic* action ``tanh(mean)``, the one ``predict(deterministic=True)``
   executes, toward the planned action; the entropy term keeps exploring around it;
-- the planner's Q-filter ranks candidates by the minimum over SAC's critics, the value SAC's actor
-  maximises.
+- actions are judged (the planner's Q-filter, the guards, the critic's trust) by the minimum over SAC's
+  critics, the value SAC's actor maximises.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPSACPolicy
+from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
 from sb3_rlap.rlap.losses import checked
 from sb3_rlap.rlap.rlap import RLAP
-from sb3_rlap.rlap.soft_update import SoftUpdate
 
 
 class SACUpdates(RLAP, SAC):
@@ -32,12 +32,8 @@ class SACUpdates(RLAP, SAC):
     policy: RLAPSACPolicy
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPSACPolicy}
 
-    def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.min(th.cat(self.critic(obs, actions), dim=1), dim=1).values
-
-    def _setup_model(self) -> None:
-        super()._setup_model()
-        self._soft_update = SoftUpdate((self.critic, self.critic_target))
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
@@ -89,11 +85,14 @@ class SACUpdates(RLAP, SAC):
 
             min_q_pi, _ = th.min(th.cat(self.critic(data.observations, actions_pi), dim=1), dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_q_pi).mean()
-            imitation = None if planned is None else (self.actor(planned[0], deterministic=True), *planned)
+            imitation = None
+            if planned is not None:
+                with batch_statistics_frozen(self.actor):  # the planned states leave BatchNorm's statistics alone
+                    imitation = (self.actor(planned[0], deterministic=True), *planned)
             actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
             if gradient_step % self.target_update_interval == 0:
-                self._soft_update(self.tau)
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
         self._n_updates += gradient_steps

@@ -12,24 +12,20 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPPolicy
+from sb3_rlap.rlap.batch_norm import batch_statistics_frozen, has_batch_statistics
 from sb3_rlap.rlap.losses import checked
 from sb3_rlap.rlap.rlap import RLAP
-from sb3_rlap.rlap.soft_update import SoftUpdate
 
 
 class TD3Updates(RLAP, TD3):
     """The update of paper Algorithm 3 for SB3's ``DDPG`` (TD3 with one critic, no delay and target noise
-    clipped to 0) and ``TD3``. The planner's Q-filter uses the first critic, the one the actor maximises."""
+    clipped to 0) and ``TD3``. Actions are judged by the first critic, the one the actor maximises."""
 
     policy: RLAPPolicy
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPPolicy}
 
-    def _planning_q_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return self.critic.q1_forward(obs, actions).squeeze(-1)
-
-    def _setup_model(self) -> None:
-        super()._setup_model()
-        self._soft_update = SoftUpdate((self.critic, self.critic_target), (self.actor, self.actor_target))
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
@@ -66,9 +62,14 @@ class TD3Updates(RLAP, TD3):
             if self._n_updates % self.policy_delay == 0:
                 # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12), with one
                 # actor forward pass over the minibatch and the planned states together (split, not
-                # sliced: one gradient concatenation in the backward pass instead of two zero-padded copies).
+                # sliced: one gradient concatenation in the backward pass instead of two zero-padded copies),
+                # unless a BatchNorm layer would mix their statistics: then a pass of its own for the planned states.
                 if planned is None:
                     batch_actions, imitation = self.actor(data.observations), None
+                elif has_batch_statistics(self.actor):
+                    batch_actions = self.actor(data.observations)
+                    with batch_statistics_frozen(self.actor):
+                        imitation = (self.actor(planned[0]), planned[0], planned[1])
                 else:
                     both = self.actor(th.cat([data.observations, planned[0]]))
                     batch_actions, at_planned = both.split([len(data.observations), len(planned[0])])
@@ -76,7 +77,8 @@ class TD3Updates(RLAP, TD3):
                 actor_loss = -self.critic.q1_forward(data.observations, batch_actions).mean()
                 actor_losses.append(self._actor_step(actor_loss, imitation, msd_losses))
 
-                self._soft_update(self.tau)
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
                 polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
                 polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
 

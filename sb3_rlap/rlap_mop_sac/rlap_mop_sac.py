@@ -12,7 +12,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
-from sb3_rlap.common.composition import constructor_arguments
+from sb3_rlap.common.composition import constructor_arguments, documented_arguments
 from sb3_rlap.common.danger_region import FeatureFunction
 from sb3_rlap.common.policies import RLAPSACPolicy
 from sb3_rlap.planners import Planner
@@ -21,15 +21,11 @@ from sb3_rlap.rlap import MultiObjectivePlanning, SACUpdates
 SelfRLAP_MOP_SAC = TypeVar("SelfRLAP_MOP_SAC", bound="RLAP_MOP_SAC")
 
 
+@documented_arguments
 class RLAP_MOP_SAC(MultiObjectivePlanning, SACUpdates, SAC):
     """SAC whose actions near the state bounds come from RLAP-MOP's planner instead of its stochastic
     policy, and whose deterministic action also learns from them (see :mod:`sb3_rlap.rlap.sac_updates`
     for the two choices this takes beyond the paper).
-
-    Arguments, each documented once: SB3 ``SAC``'s (``policy`` to ``device``; ``learning_rate`` is the
-    critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
-    RLAP's (``state_bounds`` to ``trust_freq``: :class:`~sb3_rlap.rlap.RLAP`)
-    and RLAP-MOP's (``planning_objectives`` to ``selection``: :class:`~sb3_rlap.rlap.MultiObjectivePlanning`).
     """
 
     def __init__(
@@ -78,7 +74,7 @@ class RLAP_MOP_SAC(MultiObjectivePlanning, SACUpdates, SAC):
         planner_backend: str = "pymoo",
         planner_class: Callable[..., Planner] | None = None,
         reward_transform: str | list[str] = "auto",
-        reward_learning_rate: float | None = None,
+        reward_learning_rate: float = 1e-3,
         warm_start: bool = False,
         planning: str = "paper",
         execute_plans: bool | None = None,
@@ -89,6 +85,7 @@ class RLAP_MOP_SAC(MultiObjectivePlanning, SACUpdates, SAC):
         trust_threshold: float = 0.5,
         trust_window: int = 2000,
         trust_freq: int = 1000,
+        warm_generations: int | None = None,
         planning_objectives: list[int] | None = None,
         primary_objective: int = 0,
         n_candidates: int = 5,

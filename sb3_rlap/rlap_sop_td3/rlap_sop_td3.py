@@ -12,7 +12,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
-from sb3_rlap.common.composition import constructor_arguments
+from sb3_rlap.common.composition import constructor_arguments, documented_arguments
 from sb3_rlap.common.danger_region import FeatureFunction
 from sb3_rlap.common.policies import RLAPPolicy
 from sb3_rlap.planners import Planner
@@ -21,15 +21,12 @@ from sb3_rlap.rlap import SingleObjectivePlanning, TD3Updates
 SelfRLAP_SOP_TD3 = TypeVar("SelfRLAP_SOP_TD3", bound="RLAP_SOP_TD3")
 
 
+@documented_arguments
 class RLAP_SOP_TD3(SingleObjectivePlanning, TD3Updates, TD3):
     """TD3 (twin critics, delayed actor updates, target-policy smoothing) whose actions near the state
     bounds come from RLAP-SOP's GA on ``sum_i w_i R_i(s, a)`` over the learned reward model
     (``w = objective_weights``), and whose actor also learns from them. The MSD term joins the actor's
     loss on TD3's delayed updates.
-
-    Arguments, each documented once: SB3 ``TD3``'s (``policy`` to ``device``; ``learning_rate`` is the
-    critic's), ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`),
-    RLAP's (``state_bounds`` to ``trust_freq``: :class:`~sb3_rlap.rlap.RLAP`).
     """
 
     def __init__(
@@ -75,7 +72,7 @@ class RLAP_SOP_TD3(SingleObjectivePlanning, TD3Updates, TD3):
         planner_backend: str = "pymoo",
         planner_class: Callable[..., Planner] | None = None,
         reward_transform: str | list[str] = "auto",
-        reward_learning_rate: float | None = None,
+        reward_learning_rate: float = 1e-3,
         warm_start: bool = False,
         planning: str = "paper",
         execute_plans: bool | None = None,
@@ -86,6 +83,7 @@ class RLAP_SOP_TD3(SingleObjectivePlanning, TD3Updates, TD3):
         trust_threshold: float = 0.5,
         trust_window: int = 2000,
         trust_freq: int = 1000,
+        warm_generations: int | None = None,
         _init_setup_model: bool = True,
     ) -> None:
         super().__init__(**constructor_arguments(locals()))

@@ -1,0 +1,137 @@
+"""The critic's trust (sb3_rlap.rlap.critic_trust) and planning="auto", which guards only as far as it allows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+
+from sb3_rlap import RLAP_MOP
+from sb3_rlap.planners import MultiObjectivePlanner, PlanResult
+from sb3_rlap.rlap.critic_trust import MIN_TRANSITIONS, CriticTrust, realised_returns
+from sb3_rlap.rlap.decision import NO_GUARDS
+from tests.conftest import CARTPOLE, tiny_kwargs
+
+GAMMA = 0.9
+
+
+def buffer_of(episodes: list[tuple[list[float], bool]], running: int = 0, size: int = 64) -> ReplayBuffer:
+    """A one-env replay buffer holding ``episodes`` (rewards, ended by a time limit) then ``running`` steps of an
+    episode not yet over; observation = the step's index, action = 0."""
+    buffer = ReplayBuffer(size, spaces.Box(-np.inf, np.inf, (1,)), spaces.Box(-1, 1, (1,)), "cpu")
+    steps = [(r, i == len(rs) - 1, truncated) for rs, truncated in episodes for i, r in enumerate(rs)]
+    steps += [(1.0, False, False)] * running
+    for index, (reward, done, truncated) in enumerate(steps):
+        info = {"TimeLimit.truncated": done and truncated}
+        obs, next_obs = np.array([[index]]), np.array([[index + 1]])
+        buffer.add(obs, next_obs, np.zeros((1, 1)), np.array([reward]), np.array([done]), [info])
+    return buffer
+
+
+def test_realised_returns_are_the_discounted_sums_to_the_episode_end() -> None:
+    buffer = buffer_of([([1.0, 2.0, 3.0], False), ([5.0, 7.0], True)], running=4)
+    found = realised_returns(buffer, window=100, gamma=GAMMA)
+    by_row = dict(zip(found.rows.tolist(), found.returns.tolist()))
+    assert set(by_row) == {0, 1, 2, 3, 4}  # the running episode (rows 5-8) is left out
+    assert by_row[2] == pytest.approx(3.0)
+    assert by_row[0] == pytest.approx(1.0 + GAMMA * 2.0 + GAMMA**2 * 3.0)
+    assert by_row[3] == pytest.approx(5.0 + GAMMA * 7.0)
+    truncated = dict(zip(found.rows.tolist(), found.truncated.tolist()))
+    assert truncated == {0: False, 1: False, 2: False, 3: True, 4: True}
+    tails = dict(zip(found.rows.tolist(), zip(found.tail_rows.tolist(), found.tail_discount.tolist())))
+    assert tails[3] == (4, pytest.approx(GAMMA**2)) and tails[4] == (4, pytest.approx(GAMMA))
+
+
+def test_realised_returns_keep_the_newest_window_across_the_wrap() -> None:
+    buffer = buffer_of([([1.0] * 10, False)] * 7, size=32)  # 70 steps into 32 rows: the buffer wrapped
+    found = realised_returns(buffer, window=15, gamma=GAMMA)
+    assert len(found.rows) == 15
+    newest = [buffer.observations[row, 0, 0] for row in found.rows]
+    assert sorted(newest) == list(range(55, 70))
+
+
+def trust_from(q_of_return: int, episodes: int = 20) -> CriticTrust:
+    """The trust of a critic whose value is ``q_of_return`` times the transition's realised return."""
+    rng = np.random.default_rng(0)
+    buffer = buffer_of([(list(rng.uniform(0, 1, 10)), False) for _ in range(episodes)], size=512)
+    found = realised_returns(buffer, 10_000, GAMMA)
+    truth = dict(zip(found.rows.tolist(), found.returns.tolist()))
+
+    def q_value(obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return th.tensor([q_of_return * truth[int(row)] for row in obs[:, 0]])
+
+    trust = CriticTrust(window=MIN_TRANSITIONS * 2, freq=10, threshold=0.5)
+    trust.update(7, buffer, GAMMA, q_value, lambda obs: obs * 0, lambda obs: obs, th.device("cpu"))
+    return trust
+
+
+def test_a_critic_that_ranks_as_the_returns_is_trusted_and_its_opposite_is_not() -> None:
+    right, wrong = trust_from(1), trust_from(-1)
+    assert right.value == pytest.approx(1.0) and right.estimates["r2"] == pytest.approx(1.0)
+    assert right.trusted and right.estimated_at == 7
+    assert wrong.value == pytest.approx(-1.0) and not wrong.trusted
+    assert not right.due(16) and right.due(17)
+
+
+def test_too_few_completed_transitions_give_no_estimate_and_no_trust() -> None:
+    trust = trust_from(1, episodes=MIN_TRANSITIONS // 10 - 1)
+    assert np.isnan(trust.value) and not trust.trusted
+
+
+def test_bad_trust_arguments_fail_at_construction() -> None:
+    with pytest.raises(ValueError, match="trust_window"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_window=10))
+    with pytest.raises(ValueError, match="trust_threshold"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_threshold=float("nan")))
+
+
+def test_auto_guards_only_while_the_critic_is_trusted() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto"))
+    assert model.guards() is NO_GUARDS  # no estimate yet: the paper's behaviour
+    model.critic_trust.estimates["rank"] = 0.6
+    assert model.guards().plan_acceptance == "q" and model.guards().imitation_filter == "q"
+    model.critic_trust.estimates["rank"] = 0.4
+    assert model.guards() is NO_GUARDS
+    guarded = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
+    assert guarded.guards().plan_acceptance == "q"  # whatever the trust
+
+
+def test_auto_estimates_in_training_logs_and_saves_the_trust(tmp_path) -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_freq=200, trust_window=200))
+    model.learn(1000)
+    assert model.critic_trust.estimated_at == 800
+    assert np.isfinite(model.critic_trust.value)
+    stats = model._decision_stats()
+    assert stats["rlap/critic_trust"] == model.critic_trust.value
+    assert stats["rlap/guards_in_force"] == float(model.critic_trust.trusted)
+    model.save(tmp_path / "auto")
+    loaded = RLAP_MOP.load(tmp_path / "auto")
+    assert loaded.critic_trust == model.critic_trust
+
+
+class FixedPlanner(MultiObjectivePlanner):
+    """Plans the same action, +1 on every dimension, for every state."""
+
+    def plan(self, obs, model, rng, warm_actions=None) -> PlanResult:  # type: ignore[override]
+        return PlanResult(np.ones((len(obs), self.action_dim), dtype=np.float32), np.ones(len(obs), dtype=int))
+
+
+@pytest.mark.parametrize("planning", ["guarded", "paper"])
+def test_predict_with_planning_follows_the_models_guards(planning: str) -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning=planning, planner_class=FixedPlanner))
+    rng = np.random.default_rng(0)
+    obs = np.column_stack([rng.choice([-1, 1], 64) * 0.27, rng.normal(0, 0.2, (64, 3))]).astype(np.float32)
+    assert model.danger_region(obs).all()
+    own, _ = model.predict(obs, deterministic=True)
+    with th.no_grad():
+        tensor = th.as_tensor(obs)
+        prefers_plan = model._critic_value(tensor, th.ones(64, 1)) > model._critic_value(tensor, th.as_tensor(own))
+    assert 0 < int(prefers_plan.sum()) < 64  # both cases occur
+    planned, _ = model.predict(obs, deterministic=True, plan=True)
+    unguarded, _ = model.predict(obs, deterministic=True, plan=True, guard=False)
+    high = model.action_space.high  # the plan +1, unscaled
+    assert np.allclose(unguarded, high)
+    expected = np.where(prefers_plan.numpy()[:, None], high, own) if planning == "guarded" else unguarded
+    assert np.allclose(planned, expected)
