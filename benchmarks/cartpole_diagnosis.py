@@ -105,8 +105,9 @@ class PlannedSteps:
 
         model._count_blind = counted
 
-    def __call__(self, obs, raw_obs, policy_actions, rng, check_blind=False):  # type: ignore[no-untyped-def]
-        actions, rows, pareto = self._plan(obs, raw_obs, policy_actions, rng, check_blind)
+    def __call__(self, obs, policy_actions, rng, check_blind=False, envs=None):  # type: ignore[no-untyped-def]
+        actions, rows, pareto, spread = self._plan(obs, policy_actions, rng, check_blind, envs)
+        raw_obs = self.model._raw_obs(obs)
         region = self.model.danger_region
         beyond = np.abs(raw_obs - region.center) > region.threshold
         if region.features is not None:  # then the bounded features (Palpation-v2's F, dn, d_alpha)
@@ -128,7 +129,7 @@ class PlannedSteps:
                     "q_gain": float(q_plan[i] - q_policy[i]),
                 }
             )
-        return actions, rows, pareto
+        return actions, rows, pareto, spread
 
 
 def planned_summary(spy: PlannedSteps, failure_steps: list[int], obs_dim: int) -> dict[str, Any]:

@@ -127,7 +127,7 @@ def run(planner: Any, obs: th.Tensor, model: PlanningModel, seed: int, initial: 
     else:
         population, rank = planner.search(obs, model, rng, None, initial, k)
     with th.no_grad():
-        actions, _ = planner.choose(obs, population, rank, model)
+        actions, _, _ = planner.choose(obs, population, rank, model)
     return Outcome(population, rank, actions)
 
 

@@ -139,7 +139,7 @@ def test_single_observation_predict_with_planning():
     own, _ = model.predict(obs, deterministic=True)
     assert action.shape == own.shape == (1,)
     # The planner's action for that state (the paper mode executes every plan), not the policy's.
-    planned, rows, _ = model._plan(obs[None], model.policy.scale_action(own[None]), stream)
+    planned, rows, _, _ = model._plan(obs[None], model.policy.scale_action(own[None]), stream)
     assert list(rows) == [0]
     np.testing.assert_array_equal(action, model.policy.unscale_action(planned)[0])
     assert not np.allclose(action, own, atol=1e-3)
@@ -228,3 +228,32 @@ def test_rewards_missing_from_info_fail_on_the_first_step_naming_linear_reward()
         model.learn(10)
     assert "info['vector_reward']" in str(error.value)
     assert model.num_timesteps == 1
+
+
+def test_the_front_size_counts_the_states_it_is_divided_by_under_the_guard():
+    # Under planning="guarded" rejected plans still searched a front: the size is summed and divided over the
+    # same planned states, so it never exceeds the population.
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
+    windows = _Windows()
+    model.set_logger(Logger(None, [windows]))
+    model.learn(600, log_interval=1)
+    planned = [row for row in windows.rows if "rlap/pareto_size" in row]
+    assert any(row.get("rlap/plan_rejected_fraction", 0) > 0 for row in planned)  # the guard rejected some
+    assert all(1 <= row["rlap/pareto_size"] <= model.population_size for row in planned)
+    assert all(row["rlap/front_spread"] >= 0 for row in planned)
+
+
+def test_the_front_spread_tells_a_collapsed_front_from_a_spread_one():
+    from sb3_rlap.planners.torch_backend import TorchNSGA2Planner
+
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    planner = TorchNSGA2Planner(1, 8, 2, [0, 1], 0, 3, "q_then_primary", np.ones(2))
+    obs = th.zeros(2, 4)
+    collapsed = th.zeros(2, 8, 1)  # every member the same action: one point, whatever the front's size
+    spread = th.linspace(-1, 1, 8).repeat(2, 1).unsqueeze(-1)
+    rank = th.zeros(2, 8, dtype=th.long)
+    with th.no_grad():
+        _, sizes, zero = planner.choose(obs, collapsed, rank, model.planning_model)
+        _, _, wide = planner.choose(obs, spread, rank, model.planning_model)
+    assert (sizes == 8).all() and th.equal(zero, th.zeros(2))
+    assert (wide > 0).all()

@@ -45,11 +45,15 @@ class PlanResult:
     :param pareto_sizes: size of the final first front per state (1 for single-objective planning)
     :param population: the final populations ``(B, P, d)`` on the planner's device, which
         :meth:`Planner.resume` continues from (``None``: the planner keeps none)
+    :param front_spreads: per state, the first front's spread in reward space: the mean over the planning
+        objectives of the front's range of predicted rewards (multi-objective planning; 0 for a front collapsed
+        onto one point whatever its size)
     """
 
     actions: np.ndarray
     pareto_sizes: np.ndarray
     population: th.Tensor | None = None
+    front_spreads: np.ndarray | None = None
 
 
 class Planner(ABC):
@@ -165,7 +169,8 @@ class MultiObjectivePlanner(Planner):
         :param obs: ``(B, obs_dim)``
         :param population: ``(B, P, d)``
         :param rank: ``(B, P)`` non-domination ranks on the planning objectives
-        :return: the chosen actions ``(B, d)`` and the first-front sizes ``(B,)``
+        :return: the chosen actions ``(B, d)``, the first-front sizes ``(B,)`` and their spreads ``(B,)``
+            (:attr:`PlanResult.front_spreads`)
         """
         batch, pop, dim = population.shape
         flat_obs = obs.repeat_interleave(pop, dim=0)
@@ -184,7 +189,11 @@ class MultiObjectivePlanner(Planner):
             self.n_candidates,
         )
         chosen = th.gather(population, 1, index.view(batch, 1, 1).expand(batch, 1, dim)).squeeze(1)
-        return chosen, (rank == 0).sum(dim=1)
+        front = (rank == 0).unsqueeze(-1)
+        planned = rewards[..., list(self.planning_objectives)]
+        top = th.where(front, planned, th.full_like(planned, -th.inf)).amax(dim=1)
+        bottom = th.where(front, planned, th.full_like(planned, th.inf)).amin(dim=1)
+        return chosen, front.squeeze(-1).sum(dim=1), (top - bottom).mean(dim=1)
 
 
 class SingleObjectivePlanner(Planner):

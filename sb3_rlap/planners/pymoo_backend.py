@@ -175,15 +175,18 @@ class PymooNSGA2Planner(MultiObjectivePlanner):
         initial: np.ndarray | None = None,
         n_offspring: int = 0,
     ) -> PlanResult:
-        actions, sizes, populations = [], [], []
+        actions, sizes, spreads, populations = [], [], [], []
         for i, state in enumerate(obs):
             population, rank = self._search_one(i, state, model, rng, warm_start, initial, n_offspring)
             with th.no_grad():
-                chosen, front_size = self.choose(state.unsqueeze(0), population, rank, model)
+                chosen, front_size, spread = self.choose(state.unsqueeze(0), population, rank, model)
             actions.append(chosen[0].cpu().numpy())
             sizes.append(int(front_size[0]))
+            spreads.append(float(spread[0]))
             populations.append(population)
-        return PlanResult(np.asarray(actions, dtype=np.float32), np.asarray(sizes), th.cat(populations))
+        return PlanResult(
+            np.asarray(actions, dtype=np.float32), np.asarray(sizes), th.cat(populations), np.asarray(spreads)
+        )
 
 
 class PymooGAPlanner(SingleObjectivePlanner):

@@ -457,8 +457,10 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
 
     def _result(self, obs: th.Tensor, model: PlanningModel, population: th.Tensor, rank: th.Tensor) -> PlanResult:
         with th.no_grad():
-            chosen, front_size = self.choose(obs, population, rank, model)
-        return PlanResult(chosen.cpu().numpy().astype(np.float32), front_size.cpu().numpy(), population)
+            chosen, front_size, spread = self.choose(obs, population, rank, model)
+        return PlanResult(
+            chosen.cpu().numpy().astype(np.float32), front_size.cpu().numpy(), population, spread.cpu().numpy()
+        )
 
 
 class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):

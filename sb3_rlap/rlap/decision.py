@@ -119,6 +119,7 @@ class DecisionModule(OffPolicyAlgorithm):
         self._planner_time = 0.0
         self._pareto_total = 0
         self._pareto_states = 0
+        self._front_spread_total = 0.0
         self._rejected_steps = 0
 
     def _decision_stats(self) -> dict[str, float]:
@@ -135,6 +136,8 @@ class DecisionModule(OffPolicyAlgorithm):
             stats["rlap/plan_rejected_fraction"] = self._rejected_steps / offered
         if isinstance(self.planner, MultiObjectivePlanner) and self._pareto_states:
             stats["rlap/pareto_size"] = self._pareto_total / self._pareto_states
+            # A full front (pareto_size = population) is a real trade-off when spread, collapsed when 0.
+            stats["rlap/front_spread"] = self._front_spread_total / self._pareto_states
         stats["rlap/critic_trust"] = self.critic_trust.value
         stats["rlap/critic_trust_r2"] = self.critic_trust.estimates["r2"]
         if self.planning == "auto":
@@ -189,12 +192,12 @@ class DecisionModule(OffPolicyAlgorithm):
         :param rng: the stream the search draws from
         :param check_blind: count (and warn once about) objectives the model cannot tell actions apart by
         :param envs: the env of each row, during training (``warm_generations`` resumes their previous searches)
-        :return: the actions, the rows that were planned, and the summed Pareto-set size of those
+        :return: the actions, the rows that were planned, and the summed Pareto-set size and front spread of those
         """
         actions = policy_actions.copy()
         finite = np.isfinite(obs).all(axis=1)
         rows = np.flatnonzero(finite)
-        pareto_total = 0
+        pareto_total, spread_total = 0, 0.0
         if len(rows):
             obs_tensor = th.as_tensor(obs[finite], dtype=th.float32, device=self.device)
             with th.no_grad():
@@ -219,6 +222,8 @@ class DecisionModule(OffPolicyAlgorithm):
             rows = rows[valid]
             actions[rows] = plans[valid]
             pareto_total = int(result.pareto_sizes[valid].sum())
+            if result.front_spreads is not None:
+                spread_total = float(np.nansum(result.front_spreads[valid]))
         n_fallbacks = len(obs) - len(rows)
         if n_fallbacks:
             if self.planner_fallbacks == 0:
@@ -229,7 +234,7 @@ class DecisionModule(OffPolicyAlgorithm):
                     stacklevel=3,
                 )
             self.planner_fallbacks += n_fallbacks
-        return actions, rows, pareto_total
+        return actions, rows, pareto_total, spread_total
 
     def _sample_action(
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
@@ -247,10 +252,11 @@ class DecisionModule(OffPolicyAlgorithm):
         danger = np.flatnonzero(self.danger_region(raw_obs))
         if len(danger):
             start = time.perf_counter()
-            planned, rows, pareto_total = self._plan(
+            planned, rows, pareto_total, spread_total = self._plan(
                 obs[danger], buffer_action[danger], self.planner_rng, check_blind=True, envs=danger
             )
             self._pareto_total += pareto_total
+            self._front_spread_total += spread_total
             self._pareto_states += len(rows)
             guards = self.guards()
             if self.plan_listener is not None or guards.judges:
@@ -332,7 +338,7 @@ class DecisionModule(OffPolicyAlgorithm):
         danger = np.flatnonzero(self.danger_region(self._raw_obs(obs)))
         if len(danger):
             scaled = self.policy.scale_action(np.asarray(action).reshape(len(obs), -1))
-            planned, rows, _ = self._plan(obs[danger], scaled[danger], self.inference_planner_rng)
+            planned, rows, _, _ = self._plan(obs[danger], scaled[danger], self.inference_planner_rng)
             guards = self.guards() if guard else NO_GUARDS
             if guards.judges:
                 planned, _, _, _, accepted = self._judge_plans(obs[danger], planned, rows, guards)

@@ -54,11 +54,14 @@ class SearchMemory:
         resumed = np.flatnonzero(warm)
         actions = np.empty((len(obs), planner.action_dim), dtype=np.float32)
         sizes = np.empty(len(obs), dtype=np.int64)
+        spreads = np.full(len(obs), np.nan)
         populations: list[tuple[np.ndarray, th.Tensor | None]] = []
         if len(fresh):
             seeds = None if warm_start is None else warm_start[th.as_tensor(fresh, device=warm_start.device)]
             result = planner.plan(obs[th.as_tensor(fresh, device=obs.device)], model, rng, seeds)
             actions[fresh], sizes[fresh] = result.actions, result.pareto_sizes
+            if result.front_spreads is not None:
+                spreads[fresh] = result.front_spreads
             populations.append((fresh, result.population))
         if len(resumed):
             start = np.stack([self.populations[int(env)] for env in envs[resumed]])
@@ -70,13 +73,15 @@ class SearchMemory:
                 warm_generations,
             )
             actions[resumed], sizes[resumed] = result.actions, result.pareto_sizes
+            if result.front_spreads is not None:
+                spreads[resumed] = result.front_spreads
             populations.append((resumed, result.population))
         self._searched = {}
         for rows, population in populations:
             if population is not None:  # a planner that keeps no population: its envs start afresh next step
                 final = population.detach().cpu().numpy()
                 self._searched.update((int(envs[row]), final[i]) for i, row in enumerate(rows))
-        return PlanResult(actions, sizes)
+        return PlanResult(actions, sizes, front_spreads=None if np.isnan(spreads).all() else spreads)
 
     def end_step(self, dones: np.ndarray) -> None:
         """Close an environment step: the envs searched in it resume at the next one, unless their episode ended."""
