@@ -71,7 +71,7 @@ def test_a_critic_that_ranks_as_the_returns_is_trusted_and_its_opposite_is_not()
     right, wrong = trust_from(1), trust_from(-1)
     assert right.value == pytest.approx(1.0) and right.estimates["r2"] == pytest.approx(1.0)
     assert right.trusted and right.estimated_at == 7
-    assert wrong.value == pytest.approx(-1.0) and not wrong.trusted
+    assert wrong.estimates["rank"] == pytest.approx(-1.0) and wrong.value < -1 and not wrong.trusted
     assert not right.due(16) and right.due(17)
 
 
@@ -90,9 +90,9 @@ def test_bad_trust_arguments_fail_at_construction() -> None:
 def test_auto_guards_only_while_the_critic_is_trusted() -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto"))
     assert model.guards() is NO_GUARDS  # no estimate yet: the paper's behaviour
-    model.critic_trust.estimates["rank"] = 0.6
+    model.critic_trust.estimates["r2"] = 0.6
     assert model.guards().plan_acceptance == "q" and model.guards().imitation_filter == "q"
-    model.critic_trust.estimates["rank"] = 0.4
+    model.critic_trust.estimates["r2"] = 0.4
     assert model.guards() is NO_GUARDS
     guarded = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
     assert guarded.guards().plan_acceptance == "q"  # whatever the trust

@@ -78,7 +78,8 @@ class CriticTrust:
 
     :param window: transitions of completed episodes read per estimate (the newest)
     :param freq: environment steps between two estimates
-    :param threshold: the critic is trusted while the estimate is at least this (NaN, before the first: not)
+    :param threshold: the critic is trusted while the estimate (:attr:`value`) is at least this (NaN, before the
+        first estimate: not)
     """
 
     window: int = 2000
@@ -96,12 +97,14 @@ class CriticTrust:
                 f"{self.window}, {self.freq}"
             )
         if not np.isfinite(self.threshold):
-            raise ValueError(f"trust_threshold must be finite (a rank correlation in [-1, 1]), got {self.threshold}")
+            raise ValueError(f"trust_threshold must be finite (an R^2, at most 1), got {self.threshold}")
 
     @property
     def value(self) -> float:
-        """The estimate the guard is judged by: the rank correlation."""
-        return self.estimates["rank"]
+        """The estimate the guard is judged by: ``r2``, which tracked the planner audit's critic agreement a little
+        closer than ``rank`` did over the audited windows of the planning study (Spearman 0.472 against 0.463,
+        447 windows, ``docs/results.md``)."""
+        return self.estimates["r2"]
 
     @property
     def trusted(self) -> bool:

@@ -139,7 +139,7 @@ class DecisionModule(OffPolicyAlgorithm):
             # A full front (pareto_size = population) is a real trade-off when spread, collapsed when 0.
             stats["rlap/front_spread"] = self._front_spread_total / self._pareto_states
         stats["rlap/critic_trust"] = self.critic_trust.value
-        stats["rlap/critic_trust_r2"] = self.critic_trust.estimates["r2"]
+        stats["rlap/critic_trust_rank"] = self.critic_trust.estimates["rank"]
         if self.planning == "auto":
             stats["rlap/guards_in_force"] = float(self.critic_trust.trusted)
         return stats

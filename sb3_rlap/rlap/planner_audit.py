@@ -155,7 +155,7 @@ class PlannerAuditCallback(BaseCallback):
         #: every audited state of the run, for a summary at the end (:func:`summarize`)
         self.history: list[AuditedState] = []
         #: per window with audited states: its last step, its ``audit/*`` figures and the critic's trust in force
-        #: during it (``critic_trust``, ``critic_trust_r2``), to compare the two
+        #: during it (``critic_trust``: the rank correlation, ``critic_trust_r2``), to compare the two
         self.window_records: list[dict[str, float]] = []
         self._next_dump = audit_freq
         self._envs: DummyVecEnv | None = None
@@ -198,7 +198,7 @@ class PlannerAuditCallback(BaseCallback):
                 {
                     "step": float(self.num_timesteps),
                     **{key.removeprefix("audit/"): value for key, value in figures.items()},
-                    "critic_trust": trust.value,
+                    "critic_trust": trust.estimates["rank"],
                     "critic_trust_r2": trust.estimates["r2"],
                 }
             )

@@ -115,9 +115,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
         the current critic rates no higher than the actor's own action at that state
-    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust, Spearman's
-        rank correlation between its ``Q(s, a)`` and the realised discounted return over the replay buffer's
-        newest transitions of completed episodes (``rlap/critic_trust``,
+    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust, the R² of
+        the realised discounted return by its ``Q(s, a)`` over the replay buffer's newest transitions of completed
+        episodes (``rlap/critic_trust``; Spearman's rank correlation of the two is logged beside it,
         :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`), is at least this
     :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
     :param trust_freq: environment steps between two estimates of the critic's trust

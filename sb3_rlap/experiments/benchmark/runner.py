@@ -207,7 +207,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
             final_msd_coef=float(model.current_msd_coef),
             planner_fallbacks=int(model.planner_fallbacks),
             reward_targets=model.reward_targets,
-            critic_trust=float(model.critic_trust.value),
+            critic_trust=float(model.critic_trust.estimates["rank"]),
             critic_trust_r2=float(model.critic_trust.estimates["r2"]),
             # The reward model's fit on held-back transitions at the end of training (rlap/fit_*).
             **{key.removeprefix("rlap/"): value for key, value in model.fit_quality().items()},
