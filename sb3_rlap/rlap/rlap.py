@@ -54,6 +54,46 @@ PLAN_COST_DDPG_STEPS = {("mop", "torch"): 2.5, ("mop", "pymoo"): 19.2, ("sop", "
 GRADIENT_COST_DDPG_STEPS = 0.3
 
 
+def _check_arguments(
+    made: Any,
+    replay_buffer_class: type[ReplayBuffer] | None,
+    n_steps: int,
+    planner_class: Any,
+    warm_generations: int | None,
+    msd_coef: float,
+    msd_coef_growth: float,
+) -> None:
+    """RLAP's checks of its arguments that need no network, at construction (each owner checks its own too:
+    the guards in :func:`~sb3_rlap.rlap.decision.resolve_guards`, the trust in ``CriticTrust``).
+
+    :param made: the env as RLAP will train on it (an MO-Gymnasium env already scalarised), or ``None``
+    """
+    if made is not None and not isinstance(made.action_space, spaces.Box):
+        raise TypeError(
+            f"RLAP plans over a continuous action box: the action space must be gymnasium.spaces.Box, got "
+            f"{made.action_space}. Use an env with continuous actions (or a discrete-action algorithm)."
+        )
+    if replay_buffer_class is not None and not issubclass(replay_buffer_class, VectorRewardReplayBuffer):
+        raise TypeError(
+            "replay_buffer_class must subclass sb3_rlap.common.buffers.VectorRewardReplayBuffer: the reward "
+            f"model needs the stored reward vectors, got {replay_buffer_class.__name__}"
+        )
+    if n_steps != 1:
+        raise ValueError(
+            f"RLAP does not support n-step returns yet (n_steps={n_steps}): its replay buffer keeps one-step "
+            "reward vectors for the reward model. Use n_steps=1."
+        )
+    if planner_class is not None and not callable(planner_class):
+        raise TypeError(
+            f"planner_class must be a Planner subclass or a function returning a planner, got {planner_class!r}"
+        )
+    integer = isinstance(warm_generations, (int, np.integer)) and not isinstance(warm_generations, bool)
+    if warm_generations is not None and not (integer and warm_generations >= 0):
+        raise ValueError(f"warm_generations must be None or an integer >= 0, got {warm_generations!r}")
+    if msd_coef < 0 or msd_coef_growth <= -1:
+        raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
+
+
 class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate):
     """Additional planning near the state bounds, for an SB3 off-policy actor-critic (a mixin).
 
@@ -182,21 +222,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         **kwargs: Any,
     ) -> None:
         made = scalarize_mo_env(env, verbose)
-        if made is not None and not isinstance(made.action_space, spaces.Box):
-            raise TypeError(
-                f"RLAP plans over a continuous action box: the action space must be gymnasium.spaces.Box, got "
-                f"{made.action_space}. Use an env with continuous actions (or a discrete-action algorithm)."
-            )
-        if replay_buffer_class is not None and not issubclass(replay_buffer_class, VectorRewardReplayBuffer):
-            raise TypeError(
-                "replay_buffer_class must subclass sb3_rlap.common.buffers.VectorRewardReplayBuffer: the reward "
-                f"model needs the stored reward vectors, got {replay_buffer_class.__name__}"
-            )
-        if n_steps != 1:
-            raise ValueError(
-                f"RLAP does not support n-step returns yet (n_steps={n_steps}): its replay buffer keeps one-step "
-                "reward vectors for the reward model. Use n_steps=1."
-            )
+        _check_arguments(made, replay_buffer_class, n_steps, planner_class, warm_generations, msd_coef, msd_coef_growth)
         guards = resolve_guards(
             planning,
             execute_plans=execute_plans,
@@ -204,15 +230,6 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             plan_acceptance=plan_acceptance,
             imitation_filter=imitation_filter,
         )
-        if planner_class is not None and not callable(planner_class):
-            raise TypeError(
-                f"planner_class must be a Planner subclass or a function returning a planner, got {planner_class!r}"
-            )
-        integer = isinstance(warm_generations, (int, np.integer)) and not isinstance(warm_generations, bool)
-        if warm_generations is not None and not (integer and warm_generations >= 0):
-            raise ValueError(f"warm_generations must be None or an integer >= 0, got {warm_generations!r}")
-        if msd_coef < 0 or msd_coef_growth <= -1:
-            raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
         # Copies: the caller's dicts stay as they were (and can be reused for another model).
         policy_kwargs = dict(policy_kwargs or {})
         if "reward_learning_rate" in policy_kwargs:

@@ -1,0 +1,117 @@
+"""Phase h's rule (CHOICE.md) on the tuning seeds: ``planning="auto"`` against DDPG and the paper's RLAP-MOP,
+with the guarded RLAP-MOP beside them, on each task of the study.
+
+    python benchmarks/v1/study/auto_rule.py
+
+Prints one table per task (mean (std) over the seeds each row has, Welch's p against DDPG and against the
+paper's RLAP-MOP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from sb3_rlap.experiments.benchmark.stats import welch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+#: Per task: its rows (each the folders whose seeds it joins) and the metric its rule is about.
+TASKS = {
+    "cart-pole v1, paper lrs": (
+        {
+            "ddpg": ["ddpg", "more/ddpg"],
+            "paper": ["paper", "more/paper"],
+            "guarded": ["accept_q_imitation_q", "more/accept_q_imitation_q"],
+            "auto": ["auto"],
+        },
+        "ER",
+    ),
+    "cart-pole v1, critic lr 2.5e-5": (
+        {
+            "ddpg": ["ddpg_clr", "more/ddpg_clr"],
+            "paper": ["paper_clr", "more/paper_clr"],
+            "guarded": ["accept_q_imitation_q_clr", "more/accept_q_imitation_q_clr"],
+            "auto": ["auto_clr"],
+        },
+        "ER",
+    ),
+    "Palpation-v1": (
+        {
+            "ddpg": ["palpation_v1/ddpg", "palpation_v1/more/ddpg"],
+            "paper": ["palpation_v1/paper", "palpation_v1/more/paper"],
+            "guarded": ["palpation_v1/guarded"],
+            "auto": ["palpation_v1/auto"],
+        },
+        "ER",
+    ),
+    "Palpation-v2": (
+        {
+            "ddpg": ["palpation_v2/ddpg"],
+            "paper": ["palpation_v2/paper"],
+            "guarded": ["palpation_v2/guarded"],
+            "auto": ["palpation_v2/auto"],
+        },
+        "SR",
+    ),
+}
+COLUMNS = ("ER", "SR", "failures_per_1000_steps", "critic_trust", "critic_trust_r2")
+
+
+def seeds_of(folders: list[str]) -> dict[str, dict]:
+    import json
+
+    records: dict[str, dict] = {}
+    for folder in folders:
+        path = os.path.join(HERE, folder, "summary.json")
+        if os.path.exists(path):
+            with open(path) as file:
+                (entry,) = json.load(file)["algorithms"].values()
+            records.update(entry["per_seed"])
+    return records
+
+
+def column(records: dict[str, dict], key: str) -> np.ndarray:
+    return np.array([np.nan if r.get(key) is None else float(r[key]) for r in records.values()], dtype=float)
+
+
+def cell(values: np.ndarray) -> str:
+    values = values[~np.isnan(values)]
+    return "—" if not len(values) else f"{values.mean():.3g} ({values.std(ddof=1) if len(values) > 1 else 0:.2g})"
+
+
+def main() -> None:
+    verdicts = []
+    for task, (rows, metric) in TASKS.items():
+        records = {name: seeds_of(folders) for name, folders in rows.items()}
+        print(f"\n### {task} (tuning seeds)\n")
+        print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs DDPG | p {metric} vs paper |")
+        print("|---|---|" + "---|" * (len(COLUMNS) + 2))
+        for name, rec in records.items():
+            if not rec:
+                print(f"| {name} | 0 | " + " | ".join("—" for _ in COLUMNS) + " | — | — |")
+                continue
+            p_base = welch(column(rec, metric), column(records["ddpg"], metric))[1] if name != "ddpg" else np.nan
+            p_paper = welch(column(rec, metric), column(records["paper"], metric))[1] if name != "paper" else np.nan
+            cells = " | ".join(cell(column(rec, key)) for key in COLUMNS)
+            print(f"| {name} | {len(rec)} | {cells} | {p_base:.2g} | {p_paper:.2g} |")
+        auto, ddpg, paper = records["auto"], records["ddpg"], records["paper"]
+        if not auto:
+            verdicts.append(f"{task}: auto not run")
+            continue
+        t_base, p_base = welch(column(auto, metric), column(ddpg, metric))
+        t_paper, p_paper = welch(column(auto, metric), column(paper, metric))
+        if task.endswith("paper lrs"):
+            t_fail, p_fail = welch(column(auto, "failures_per_1000_steps"), column(ddpg, "failures_per_1000_steps"))
+            sr_gap = np.nanmean(column(auto, "SR")) - np.nanmean(column(ddpg, "SR"))
+            holds = not (t_base < 0 and p_base < 0.05) and sr_gap >= -0.05 and not (t_fail > 0 and p_fail < 0.05)
+            detail = f"ER p {p_base:.2g} (t {t_base:+.2f}), SR - DDPG's {sr_gap:+.3f}, failures p {p_fail:.2g}"
+        else:
+            holds = t_base > 0 and p_base < 0.05 and not (t_paper < 0 and p_paper < 0.05)
+            detail = f"{metric} vs DDPG p {p_base:.2g} (t {t_base:+.2f}), vs paper p {p_paper:.2g} (t {t_paper:+.2f})"
+        verdicts.append(f"{task}: {'holds' if holds else 'FAILS'} ({detail}; {len(auto)} seeds)")
+    print("\n" + "\n".join(f"- {line}" for line in verdicts))
+
+
+if __name__ == "__main__":
+    main()
