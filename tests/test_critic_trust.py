@@ -135,3 +135,13 @@ def test_predict_with_planning_follows_the_models_guards(planning: str) -> None:
     assert np.allclose(unguarded, high)
     expected = np.where(prefers_plan.numpy()[:, None], high, own) if planning == "guarded" else unguarded
     assert np.allclose(planned, expected)
+
+
+def test_the_rank_estimate_can_drive_the_guard_instead() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8))
+    model.critic_trust.estimates.update(rank=0.85, r2=-1.0)
+    assert model.critic_trust.value == 0.85 and model.guards().plan_acceptance == "q"
+    model.critic_trust.estimates.update(rank=0.75, r2=0.99)
+    assert model.guards() is NO_GUARDS
+    with pytest.raises(ValueError, match="trust_estimate"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_estimate="spread"))

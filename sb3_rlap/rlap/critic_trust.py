@@ -80,11 +80,13 @@ class CriticTrust:
     :param freq: environment steps between two estimates
     :param threshold: the critic is trusted while the estimate (:attr:`value`) is at least this (NaN, before the
         first estimate: not)
+    :param estimate: which statistic :attr:`value` is, ``"r2"`` or ``"rank"``
     """
 
     window: int = 2000
     freq: int = 1000
     threshold: float = 0.5
+    estimate: str = "r2"
     #: the newest estimates, ``{"rank": ..., "r2": ...}`` (NaN until enough episodes have completed)
     estimates: dict[str, float] = field(default_factory=lambda: {"rank": float("nan"), "r2": float("nan")})
     #: ``num_timesteps`` of the newest estimate (-1: none yet)
@@ -97,14 +99,16 @@ class CriticTrust:
                 f"{self.window}, {self.freq}"
             )
         if not np.isfinite(self.threshold):
-            raise ValueError(f"trust_threshold must be finite (an R^2, at most 1), got {self.threshold}")
+            raise ValueError(f"trust_threshold must be finite (an R^2 or a rank correlation), got {self.threshold}")
+        if self.estimate not in ("r2", "rank"):
+            raise ValueError(f"trust_estimate must be 'r2' or 'rank', got {self.estimate!r}")
 
     @property
     def value(self) -> float:
-        """The estimate the guard is judged by: ``r2``, which tracked the planner audit's critic agreement a little
-        closer than ``rank`` did over the audited windows of the planning study (Spearman 0.472 against 0.463,
-        447 windows, ``docs/results.md``)."""
-        return self.estimates["r2"]
+        """The estimate the guard is judged by (:attr:`estimate`; ``r2`` by default, which tracked the planner
+        audit's critic agreement a little closer than ``rank`` over the audited windows of the planning study:
+        Spearman 0.472 against 0.463, 447 windows, ``docs/results.md``)."""
+        return self.estimates[self.estimate]
 
     @property
     def trusted(self) -> bool:

@@ -155,10 +155,12 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
         the current critic rates no higher than the actor's own action at that state
-    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust, the R² of
-        the realised discounted return by its ``Q(s, a)`` over the replay buffer's newest transitions of completed
-        episodes (``rlap/critic_trust``; Spearman's rank correlation of the two is logged beside it,
-        :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`), is at least this
+    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust (its
+        ``Q(s, a)`` against the realised discounted return over the replay buffer's newest transitions of completed
+        episodes, ``trust_estimate``; ``rlap/critic_trust``, :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`) is
+        at least this
+    :param trust_estimate: the statistic of the critic's trust that ``trust_threshold`` applies to: ``"r2"`` (the
+        R² of the realised return by Q) or ``"rank"`` (Spearman's rank correlation of the two)
     :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
     :param trust_freq: environment steps between two estimates of the critic's trust
     :param warm_generations: warm-started searches: where an env's previous step was planned too (and did not end
@@ -210,6 +212,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         acceptance_margin: float = 0.0,
         imitation_filter: str | None = None,
         trust_threshold: float = 0.5,
+        trust_estimate: str = "r2",
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,
@@ -270,7 +273,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.plan_acceptance = guards["plan_acceptance"]
         self.acceptance_margin = acceptance_margin
         self.imitation_filter = guards["imitation_filter"]
-        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold)
+        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold, trust_estimate)
         self.warm_generations = None if warm_generations is None else int(warm_generations)
         # Training state (saved): each env's final population of the previous step, for warm_generations.
         self.search_memory = SearchMemory()

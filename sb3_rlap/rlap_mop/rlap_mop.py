@@ -76,6 +76,7 @@ class RLAP_MOP(MultiObjectivePlanning, TD3Updates, DDPG):
         acceptance_margin: float = 0.0,
         imitation_filter: str | None = None,
         trust_threshold: float = 0.5,
+        trust_estimate: str = "r2",
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,

@@ -92,3 +92,10 @@ if [ "$phase" = h ]; then
   mop auto_clr --critic-lr 2.5e-5 --set planning=auto $all
   for task in v1 v2; do palp $task auto --algos rlap_mop --set planner_backend=torch --set planning=auto $all; done
 fi
+# planning=auto on the rank estimate at 0.8 (CHOICE.md, phase i; its threshold read off phase g's windows).
+rank="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.8"
+if [ "$phase" = i ]; then
+  mop auto_rank $rank $all
+  mop auto_rank_clr --critic-lr 2.5e-5 $rank $all
+  for task in v1 v2; do palp $task auto_rank --algos rlap_mop --set planner_backend=torch $rank $all; done
+fi
