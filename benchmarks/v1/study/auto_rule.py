@@ -1,7 +1,7 @@
 """Phase h's rule (CHOICE.md) on the tuning seeds: ``planning="auto"`` against DDPG and the paper's RLAP-MOP,
 with the guarded RLAP-MOP beside them, on each task of the study.
 
-    python benchmarks/v1/study/auto_rule.py
+    python benchmarks/v1/study/auto_rule.py [--auto auto_rank]
 
 Prints one table per task (mean (std) over the seeds each row has, Welch's p against DDPG and against the
 paper's RLAP-MOP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
@@ -9,6 +9,7 @@ paper's RLAP-MOP) and, per rule, whether it holds. A task whose ``auto`` folder 
 
 from __future__ import annotations
 
+import argparse
 import os
 
 import numpy as np
@@ -81,9 +82,13 @@ def cell(values: np.ndarray) -> str:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--auto", default="auto", help="the candidate's folder name (auto_rank: phase i)")
+    args = parser.parse_args()
     verdicts = []
     for task, (rows, metric) in TASKS.items():
-        records = {name: seeds_of(folders) for name, folders in rows.items()}
+        folders_of = {**rows, "auto": [folder.replace("auto", args.auto, 1) for folder in rows["auto"]]}
+        records = {name: seeds_of(folders) for name, folders in folders_of.items()}
         print(f"\n### {task} (tuning seeds)\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs DDPG | p {metric} vs paper |")
         print("|---|---|" + "---|" * (len(COLUMNS) + 2))
