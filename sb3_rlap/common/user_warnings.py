@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
 import os
-import sys
 import warnings
 
 import stable_baselines3
@@ -31,7 +31,9 @@ def warn_at_caller(message: str, category: type[Warning] = RuntimeWarning) -> No
     :param message: the warning's text
     :param category: the warning's class
     """
-    frame = sys._getframe(1)
+    here = inspect.currentframe()
+    assert here is not None and here.f_back is not None  # CPython keeps frames
+    frame = here.f_back
     level = 2  # warnings.warn's stacklevel of ``frame``: 1 would be this function
     while frame.f_back is not None and _is_library(frame.f_code.co_filename):
         frame = frame.f_back

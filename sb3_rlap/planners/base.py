@@ -163,7 +163,7 @@ class MultiObjectivePlanner(Planner):
 
     def choose(
         self, obs: th.Tensor, population: th.Tensor, rank: th.Tensor, model: PlanningModel
-    ) -> tuple[th.Tensor, th.Tensor]:
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """Apply the selection rule to final populations.
 
         :param obs: ``(B, obs_dim)``

@@ -16,8 +16,17 @@ from collections.abc import Iterator
 
 from torch import nn
 
-#: The layers that keep running statistics: BatchNorm (1d, 2d, 3d, lazy, sync) and InstanceNorm.
-_NORM_WITH_RUNNING_STATS = nn.modules.batchnorm._NormBase
+#: The layers that normalise by the batch and keep running statistics (a lazy one becomes its BatchNorm on its
+#: first call, before any statistics are kept).
+_NORM_WITH_RUNNING_STATS = (
+    nn.BatchNorm1d,
+    nn.BatchNorm2d,
+    nn.BatchNorm3d,
+    nn.SyncBatchNorm,
+    nn.InstanceNorm1d,
+    nn.InstanceNorm2d,
+    nn.InstanceNorm3d,
+)
 
 
 def has_batch_statistics(module: nn.Module) -> bool:

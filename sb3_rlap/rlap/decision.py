@@ -183,7 +183,7 @@ class DecisionModule(OffPolicyAlgorithm):
         rng: np.random.Generator,
         check_blind: bool = False,
         envs: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, int]:
+    ) -> tuple[np.ndarray, np.ndarray, int, float]:
         """Scaled actions for ``obs`` in danger: the planner's, clipped to the scaled action box ``[-1, 1]`` as SB3
         clips its own, or the policy's where planning fails (a NaN or inf plan, or reward model output).
 
