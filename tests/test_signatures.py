@@ -10,7 +10,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 import sb3_rlap
 from sb3_rlap import RLAP_MOP
-from sb3_rlap.common.composition import documented_arguments, parameter_docs
+from sb3_rlap.common.composition import cited, documented_arguments, parameter_docs
 
 PUBLIC = [getattr(sb3_rlap, name) for name in sb3_rlap.__all__]
 ALGORITHMS = [cls for cls in PUBLIC if isinstance(cls, type) and issubclass(cls, BaseAlgorithm)]
@@ -70,7 +70,7 @@ def test_the_docstring_shows_every_argument_as_its_owner_writes_it(cls: type) ->
     assert list(own) == list(_parameters(cls.__init__))
     for name, text in own.items():
         owner = next(klass for klass in cls.__mro__[1:] if name in parameter_docs(klass.__doc__))
-        assert text == parameter_docs(owner.__doc__)[name], f"{cls.__name__}'s {name} differs from {owner.__name__}'s"
+        assert text == cited(owner, parameter_docs(owner.__doc__)[name]), f"{cls.__name__}'s {name} is not its owner's"
     assert "critic's" in own["learning_rate"] and ("planning" in own or cls is sb3_rlap.DDPGBaseline)
 
 

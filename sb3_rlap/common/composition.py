@@ -51,6 +51,7 @@ def check_mixins_first(cls: type, component: type, example: str) -> None:
 
 
 _PARAM = re.compile(r"^(?P<indent>\s*):param (?P<name>\w+):(?P<text>.*)$")
+_FOREIGN_REFERENCE = re.compile(r":ref:`([^`<]+)`")
 
 
 def parameter_docs(doc: str | None) -> dict[str, str]:
@@ -70,6 +71,14 @@ def parameter_docs(doc: str | None) -> dict[str, str]:
     return {name: "\n    ".join(lines) for name, lines in entries.items()}
 
 
+def cited(owner: type, text: str) -> str:
+    """``owner``'s documentation of an argument as this package's docstrings show it: another project's
+    cross-references (``:ref:`label```) name labels of that project's documentation, so they become plain names."""
+    if owner.__module__.startswith("sb3_rlap"):
+        return text
+    return _FOREIGN_REFERENCE.sub(rf"``\1`` in {owner.__module__.split('.')[0]}'s documentation", text)
+
+
 def documented_arguments(cls: type[T]) -> type[T]:
     """Class decorator: append to ``cls``'s docstring one ``:param:`` entry per argument of its constructor, in
     the signature's order, each written where the argument is owned: the nearest class in the method resolution
@@ -78,14 +87,14 @@ def documented_arguments(cls: type[T]) -> type[T]:
 
     :raises TypeError: an argument no class documents
     """
-    sources = [parameter_docs(klass.__doc__) for klass in cls.__mro__[1:]]
+    sources = [(klass, parameter_docs(klass.__doc__)) for klass in cls.__mro__[1:]]
     entries = []
     for name in inspect.signature(cls.__init__).parameters:
         if name == "self":
             continue
-        text = next((docs[name] for docs in sources if name in docs), None)
-        if text is None:
+        owners = [(klass, docs[name]) for klass, docs in sources if name in docs]
+        if not owners:
             raise TypeError(f"{cls.__name__}'s argument {name} is documented by none of its bases: add its :param:")
-        entries.append(f":param {name}: {text}")
+        entries.append(f":param {name}: {cited(*owners[0])}")
     cls.__doc__ = inspect.cleandoc(cls.__doc__ or "") + "\n\n" + "\n".join(entries) + "\n"
     return cls
