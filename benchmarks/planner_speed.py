@@ -57,7 +57,7 @@ import torch as th
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
-from sb3_rlap.planners import Planner, PlanningModel, make_mop_planner, make_sop_planner
+from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, Planner, PlanningModel
 from sb3_rlap.planners.torch_backend import TorchNSGA2Planner
 
 POPULATION, GENERATIONS = 50, 20
@@ -111,9 +111,8 @@ def cartpole_problem(
 
 def planner(backend: str, n_generations: int = GENERATIONS, kind: str = "mop") -> Planner:
     if kind == "sop":
-        return make_sop_planner(backend, 1, POPULATION, n_generations, np.ones(2))
-    return make_mop_planner(
-        backend,
+        return SOP_PLANNERS[backend](1, POPULATION, n_generations, np.ones(2))
+    return MOP_PLANNERS[backend](
         action_dim=1,
         population_size=POPULATION,
         n_generations=n_generations,

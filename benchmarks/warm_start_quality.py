@@ -39,7 +39,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
-from sb3_rlap.planners import PlanningModel, make_mop_planner
+from sb3_rlap.planners import MOP_PLANNERS, PlanningModel
 from sb3_rlap.planners.base import MultiObjectivePlanner
 
 #: (env id, critic learning rate (None: the file's), training steps)
@@ -98,8 +98,7 @@ def record_chains(model: RLAP_MOP, steps: int) -> tuple[list[list[np.ndarray]], 
 def planner_like(model: RLAP_MOP, backend: str, n_generations: int) -> MultiObjectivePlanner:
     p = model.planner
     assert isinstance(p, MultiObjectivePlanner)
-    return make_mop_planner(
-        backend,
+    return MOP_PLANNERS[backend](
         action_dim=p.action_dim,
         population_size=p.population_size,
         n_generations=n_generations,

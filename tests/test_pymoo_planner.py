@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from sb3_rlap.planners import PlanningModel, make_mop_planner, make_sop_planner
+from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, PlanningModel
 
 A, B = -0.3, 0.5
 
@@ -34,7 +34,7 @@ def mop(selection: str = "q_then_primary", **kwargs):
         objective_weights=np.ones(2),
     )
     args.update(kwargs)
-    return make_mop_planner("pymoo", **args)
+    return MOP_PLANNERS["pymoo"](**args)
 
 
 def test_nsga2_front_lies_in_the_pareto_set():
@@ -71,7 +71,7 @@ def test_q_then_primary_leans_towards_primary_within_the_q_filter():
 
 def test_sop_finds_the_weighted_optimum():
     weights = np.array([3.0, 1.0])
-    planner = make_sop_planner("pymoo", action_dim=1, population_size=30, n_generations=30, objective_weights=weights)
+    planner = SOP_PLANNERS["pymoo"](action_dim=1, population_size=30, n_generations=30, objective_weights=weights)
     result = planner.plan(th.zeros(3, 2), MODEL, np.random.default_rng(0))
     np.testing.assert_allclose(result.actions[:, 0], (3 * A + B) / 4, atol=0.02)
 

@@ -24,12 +24,7 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from scipy.stats import ks_2samp
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
-from sb3_rlap.planners import (
-    PLANNER_BACKENDS,
-    PlanningModel,
-    make_mop_planner,
-    make_sop_planner,
-)
+from sb3_rlap.planners import MOP_PLANNERS, PLANNER_BACKENDS, SOP_PLANNERS, PlanningModel
 from sb3_rlap.planners.base import WARM_START_FRACTION, WARM_START_NOISE
 from sb3_rlap.planners.selection import SELECTION_RULES
 from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
@@ -52,7 +47,7 @@ def mop(backend: str = "torch", action_dim: int = 1, n_obj: int = 2, **kwargs):
         objective_weights=np.ones(n_obj),
     )
     args.update(kwargs)
-    return make_mop_planner(backend, **args)
+    return MOP_PLANNERS[backend](**args)
 
 
 def model_of(objectives, q_value=None) -> PlanningModel:
@@ -105,7 +100,7 @@ def test_the_torch_backend_is_registered():
     assert "torch" in PLANNER_BACKENDS
     planner = mop("torch")
     assert isinstance(planner, TorchNSGA2Planner) and planner.batched
-    sop = make_sop_planner("torch", 1, POP, GENS, np.ones(2))
+    sop = SOP_PLANNERS["torch"](1, POP, GENS, np.ones(2))
     assert isinstance(sop, TorchGAPlanner) and sop.batched
 
 
@@ -301,7 +296,7 @@ def test_the_ga_finds_the_weighted_optimum(action_dim):
         c1, c2 = obs[:, None, 0], obs[:, None, 1]
         return th.stack([-((actions - c1) ** 2).sum(1), -((actions - c2) ** 2).sum(1)], dim=1)
 
-    planner = make_sop_planner("torch", action_dim, POP, GENS, np.array([3.0, 1.0]))
+    planner = SOP_PLANNERS["torch"](action_dim, POP, GENS, np.array([3.0, 1.0]))
     result = planner.plan(STATES, model_of(objectives), np.random.default_rng(0))
     optimum = ((3 * STATES[:, 0] + STATES[:, 1]) / 4).numpy()
     assert result.actions.shape == (len(STATES), action_dim)

@@ -10,7 +10,7 @@ import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_rlap import RLAP_MOP, RLAP_SOP
-from sb3_rlap.planners import PLANNER_BACKENDS, PlanningModel, PlanResult, make_mop_planner, make_sop_planner
+from sb3_rlap.planners import MOP_PLANNERS, PLANNER_BACKENDS, SOP_PLANNERS, PlanningModel, PlanResult
 from sb3_rlap.planners.base import MultiObjectivePlanner
 from sb3_rlap.rlap.search_memory import SearchMemory, resumable
 from tests.conftest import CARTPOLE, tiny_kwargs
@@ -40,9 +40,8 @@ class Counted:
 
 def planner(backend: str, kind: str):
     if kind == "sop":
-        return make_sop_planner(backend, 1, POP, GENS, np.ones(2))
-    return make_mop_planner(
-        backend,
+        return SOP_PLANNERS[backend](1, POP, GENS, np.ones(2))
+    return MOP_PLANNERS[backend](
         action_dim=1,
         population_size=POP,
         n_generations=GENS,

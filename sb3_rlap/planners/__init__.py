@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TypeVar
 
-import numpy as np
-
 from sb3_rlap.planners.base import (
     MultiObjectivePlanner,
     Planner,
@@ -35,18 +33,6 @@ def backend_planner(backend: str, planners: Mapping[str, type[P]]) -> type[P]:
     return planners[backend]
 
 
-def make_mop_planner(backend: str, **kwargs) -> MultiObjectivePlanner:
-    """NSGA-II planner of ``backend`` (see :class:`MultiObjectivePlanner` for ``kwargs``)."""
-    return backend_planner(backend, MOP_PLANNERS)(**kwargs)
-
-
-def make_sop_planner(
-    backend: str, action_dim: int, population_size: int, n_generations: int, objective_weights: np.ndarray
-) -> SingleObjectivePlanner:
-    """Single-objective GA planner of ``backend``."""
-    return backend_planner(backend, SOP_PLANNERS)(action_dim, population_size, n_generations, objective_weights)
-
-
 __all__ = [
     "MOP_PLANNERS",
     "PLANNER_BACKENDS",
@@ -57,6 +43,4 @@ __all__ = [
     "PlanningModel",
     "SingleObjectivePlanner",
     "backend_planner",
-    "make_mop_planner",
-    "make_sop_planner",
 ]
