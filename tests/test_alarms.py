@@ -156,7 +156,7 @@ def test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs() -> None:
     (warning,) = [w for w in record if PLANNED_SHARE in str(w.message)]
     message = str(warning.message)
     assert model.planned_share_warned and model.total_planned_steps > 0.25 * 1100
-    assert "a planned step costs about 2.5 DDPG steps with the torch planner" in message
+    assert "a planned step costs about 4.3 DDPG steps with the torch planner" in message
     assert "benchmarks/planner_speed_result.txt" in message and "this model's is 8 x 3" in message
     assert "raise danger_fraction (now 0.05" in message and "state_bounds" in message
     line = learn_line(test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs)
@@ -188,7 +188,7 @@ def test_the_planned_share_is_judged_over_at_least_the_stated_steps() -> None:
     assert window(800, 100, rejected=100) == [] and window(400, 50, rejected=40) == []  # 24 % of 1200 steps
     (message,) = window(1000, 200, rejected=100)  # rejected plans were searched too: 30 %
     assert "RLAP planned at 30% of the last 1000 steps" in message
-    assert "16.4 DDPG steps with the pymoo planner" in message and "planner_backend='torch'" in message
+    assert "23.9 DDPG steps with the pymoo planner" in message and "planner_backend='torch'" in message
 
 
 def test_objective_conflict_tells_agreeing_objectives_from_a_trade_off() -> None:

@@ -45,13 +45,14 @@ from sb3_rlap.rlap.search_memory import SearchMemory, resumable
 #: span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
 PLANNED_SHARE_ALARM = 0.25
 PLANNED_SHARE_STEPS = 1000
-#: One plan's cost in steps of SB3's DDPG (its learn() time per step), measured by benchmarks/planner_speed.py
-#: (benchmarks/planner_speed_result.txt, "Plan time", batch 1): population 50 x 20 generations, the cart-pole's
-#: reward model and critic with net_arch=[50], one CPU thread. Keyed by (planner kind, planner_backend).
-PLAN_COST_DDPG_STEPS = {("mop", "torch"): 2.5, ("mop", "pymoo"): 19.2, ("sop", "torch"): 1.4, ("sop", "pymoo"): 16.4}
-#: What RLAP's gradient step (the reward-model step and the imitation term) adds per training step, in DDPG steps
-#: (the same file: +0.32 to +0.38 on the 95 % of steps that train).
-GRADIENT_COST_DDPG_STEPS = 0.3
+#: A planned step's cost in steps of SB3's DDPG (its learn() time per step), end to end: the slope of RLAP-MOP's
+#: training time over DDPG's against the planned share (benchmarks/planner_speed.py, benchmarks/planner_speed_result.txt:
+#: "b" of the fresh searches; the cart-pole's networks, net_arch=[50], population 50 x 20 generations, one CPU
+#: thread). RLAP-SOP's: its plan time there plus the 1.7 DDPG steps the rest of a planned step costs RLAP-MOP.
+PLAN_COST_DDPG_STEPS = {("mop", "torch"): 4.3, ("mop", "pymoo"): 26.6, ("sop", "torch"): 3.0, ("sop", "pymoo"): 23.9}
+#: What RLAP adds to every training step besides planning (the reward model's fit, the imitation term), in DDPG
+#: steps: the same fit's intercept less 1 (1.50 torch, 1.65 pymoo).
+GRADIENT_COST_DDPG_STEPS = 0.5
 
 
 def _check_arguments(
