@@ -10,6 +10,7 @@ import re
 from typing import Any
 
 import sb3_rlap
+import sb3_rlap.registry
 
 project = "sb3_rlap"
 author = "the sb3_rlap developers"
@@ -54,5 +55,23 @@ def outside_links_as_paths(app: Any, docname: str, source: list[str]) -> None:
     source[0] = RELATIVE_LINK.sub(replace, source[0])
 
 
+#: Where the API page of the algorithms lists them (an rst comment there).
+ALGORITHMS_MARKER = "registry-algorithms:"
+
+
+def algorithm_directives() -> str:
+    """One autoclass directive per class the registry exports, in its order."""
+    return "".join(f".. autoclass:: sb3_rlap.{name}\n\n" for name in sb3_rlap.registry.exported_variants())
+
+
+def registry_algorithms(app: Any, docname: str, source: list[str]) -> None:
+    """The algorithms' API page lists the registry's classes: a new variant needs no edit there."""
+    if docname == "api/algorithms":
+        lines = source[0].split("\n")
+        at = next(i for i, line in enumerate(lines) if ALGORITHMS_MARKER in line)
+        source[0] = "\n".join([*lines[: at - 1], algorithm_directives(), *lines[at + 1 :]])
+
+
 def setup(app: Any) -> None:
     app.connect("source-read", outside_links_as_paths)
+    app.connect("source-read", registry_algorithms)

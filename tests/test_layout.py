@@ -8,18 +8,21 @@ import pathlib
 import sys
 
 import sb3_rlap
+from sb3_rlap.registry import exported_variants
 
 PACKAGE = pathlib.Path(sb3_rlap.__file__).parent
-ALGORITHMS = {"rlap_mop", "rlap_sop", "rlap_mop_td3", "rlap_mop_sac", "rlap_sop_td3", "ddpg_baseline"}
+#: The algorithm folders: the registry's exported entries.
+ALGORITHMS = {entry.path.partition(":")[0].split(".")[1] for entry in exported_variants().values()}
 #: The layers each layer may import (besides itself); the package's own ``__init__`` is the layer ``sb3_rlap``.
 ALLOWED = {
     "planners": set(),
     "common": set(),
+    "registry": set(),
     "envs": {"common"},
     "rlap": {"common", "planners"},
     **{name: {"rlap", "common", "planners"} for name in ALGORITHMS},
-    "sb3_rlap": {"common", "planners", "envs", "rlap", *ALGORITHMS},
-    "experiments": {"sb3_rlap", "common", "planners", "envs", "rlap", *ALGORITHMS},
+    "sb3_rlap": {"registry", "common", "planners", "envs", "rlap", *ALGORITHMS},
+    "experiments": {"sb3_rlap", "registry", "common", "planners", "envs", "rlap", *ALGORITHMS},
 }
 
 

@@ -4,12 +4,16 @@ variant it was demonstrated with, RLAP-SOP on TD3 (its folder plus one registry 
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import TD3
 
+import sb3_rlap
 from sb3_rlap import RLAP_SOP_TD3
 from sb3_rlap.experiments.benchmark.cli import build_parser
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, REFERENCE_OF, accepted_keys
@@ -72,3 +76,59 @@ def test_the_variant_is_in_the_command_lines(capsys: pytest.CaptureFixture) -> N
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--help"])
     assert "rlap_sop_td3" in capsys.readouterr().out  # and the benchmark's --algos
+
+
+TOY_VARIANT = '''
+from sb3_rlap.rlap_mop import MlpPolicy, RLAP_MOP
+
+
+class RLAP_MOP_TOY(RLAP_MOP):
+    """RLAP-MOP under another name: a throwaway variant."""
+
+
+__all__ = ["RLAP_MOP_TOY", "MlpPolicy"]
+'''
+TOY_ENTRY = (
+    '        Variant("rlap_mop_toy", "sb3_rlap.rlap_mop_toy:RLAP_MOP_TOY", "toy", "tab:gray", "rlap_mop",'
+    ' "sample_rlap_mop_params"),\n'
+)
+TOY_CHECKS = """
+import os, runpy, sys
+import rl_zoo3, rl_zoo3.hyperparams_opt
+import sb3_rlap
+from sb3_rlap import RLAP_MOP_TOY
+from sb3_rlap.experiments.benchmark.cli import build_parser
+from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, REFERENCE_OF, resolve_hyperparams
+from sb3_rlap.experiments.zoo import register_with_rl_zoo3
+
+assert sb3_rlap.__file__.startswith(os.getcwd()), sb3_rlap.__file__  # the copy, not the installed package
+assert "RLAP_MOP_TOY" in sb3_rlap.__all__
+register_with_rl_zoo3()
+assert rl_zoo3.ALGOS["rlap_mop_toy"] is RLAP_MOP_TOY and "rlap_mop_toy" in rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
+choices = next(action for action in build_parser()._actions if action.dest == "algos").choices
+assert "rlap_mop_toy" in choices and ALGO_LABELS["rlap_mop_toy"] == "toy" and REFERENCE_OF["rlap_mop_toy"] == "rlap_mop"
+assert ".. autoclass:: sb3_rlap.RLAP_MOP_TOY" in runpy.run_path(sys.argv[1])["algorithm_directives"]()
+model = RLAP_MOP_TOY("MlpPolicy", "sb3_rlap/MOCartPole-v0", learning_starts=20, population_size=8, n_generations=2)
+model.learn(60)
+print("the toy variant is known everywhere")
+"""
+
+
+def test_a_new_variant_is_its_folder_its_yaml_and_one_entry(tmp_path) -> None:
+    """A copy of the package with a throwaway variant added as the registry's docstring says: the exports,
+    rl-zoo3, the benchmark's names and labels and the API page know it, with no other file edited."""
+    package = tmp_path / "sb3_rlap"
+    shutil.copytree(os.path.dirname(sb3_rlap.__file__), package, ignore=shutil.ignore_patterns("__pycache__"))
+    (package / "rlap_mop_toy").mkdir()
+    (package / "rlap_mop_toy" / "__init__.py").write_text(TOY_VARIANT)
+    shutil.copy(package / "hyperparams" / "rlap_mop.yml", package / "hyperparams" / "rlap_mop_toy.yml")
+    registry = (package / "registry.py").read_text()
+    end = registry.index("    )\n}\n", registry.index("VARIANTS: dict[str, Variant]"))
+    (package / "registry.py").write_text(registry[:end] + TOY_ENTRY + registry[end:])
+    conf = os.path.join(os.path.dirname(os.path.dirname(__file__)), "docs", "conf.py")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    result = subprocess.run(
+        [sys.executable, "-c", TOY_CHECKS, conf], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "the toy variant is known everywhere" in result.stdout

@@ -23,7 +23,7 @@ from filelock import FileLock
 from sb3_rlap import RLAP_MOP, DDPGBaseline
 from sb3_rlap.experiments.benchmark.settings import accepted_keys
 from sb3_rlap.experiments.hyperparams import HYPERPARAMS_DIR
-from sb3_rlap.experiments.registry import REGISTRY, algorithms, benchmark_algorithms, zoo_algorithms
+from sb3_rlap.experiments.registry import REGISTRY, algorithms, benchmark_algorithms, sampler_of, zoo_algorithms
 from sb3_rlap.experiments.samplers import convert_rlap_params
 from sb3_rlap.experiments.zoo import (
     create_sqlite_study,
@@ -297,7 +297,7 @@ def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     for _ in range(3):
         trial = study.ask()
-        sampled = REGISTRY[algo].sampler(trial, 1, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
+        sampled = sampler_of(REGISTRY[algo])(trial, 1, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
         # The converter (used by --trial-id) maps the raw trial.params to the same arguments.
         converted = convert_rlap_params(trial.params)
         assert {k: v for k, v in converted.items() if k not in ("noise_type", "noise_std")} == {

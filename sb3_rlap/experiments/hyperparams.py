@@ -14,7 +14,7 @@ import torch as th
 import yaml
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-HYPERPARAMS_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "hyperparams")
+from sb3_rlap.registry import HYPERPARAMS_DIR
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[str, Any]:

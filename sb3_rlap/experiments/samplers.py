@@ -2,7 +2,7 @@
 
 Samplers return constructor keyword arguments; :func:`convert_rlap_params` maps a finished trial's raw
 ``trial.params`` to the same keyword arguments (rl-zoo3 uses it for ``--trial-id``). Which algorithm
-takes which sampler is in :mod:`sb3_rlap.experiments.registry`.
+takes which sampler is in :mod:`sb3_rlap.registry`.
 """
 
 from __future__ import annotations

@@ -44,7 +44,7 @@ from typing import Literal
 import yaml
 
 from sb3_rlap.envs import register_envs
-from sb3_rlap.experiments.registry import REGISTRY, zoo_algorithms
+from sb3_rlap.experiments.registry import REGISTRY, sampler_of, zoo_algorithms
 from sb3_rlap.experiments.samplers import convert_rlap_params
 
 
@@ -179,7 +179,9 @@ def register_with_rl_zoo3(override_ddpg: bool = True) -> None:
     ours = {name: entry for name, entry in zoo_algorithms().items() if override_ddpg or name != "ddpg"}
     # In place: rl-zoo3's modules bind these very dicts (``from rl_zoo3.utils import ALGOS``).
     rl_zoo3.ALGOS.update({name: entry.cls for name, entry in ours.items()})
-    rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER.update({name: e.sampler for name, e in ours.items() if e.sampler})
+    rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER.update(
+        {name: sampler for name, entry in ours.items() if (sampler := sampler_of(entry)) is not None}
+    )
     rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER.update({name: convert_rlap_params for name in ours})
 
 

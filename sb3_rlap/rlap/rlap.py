@@ -45,10 +45,11 @@ from sb3_rlap.rlap.search_memory import SearchMemory, resumable
 #: span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
 PLANNED_SHARE_ALARM = 0.25
 PLANNED_SHARE_STEPS = 1000
-#: A planned step's cost in steps of SB3's DDPG (its learn() time per step), end to end: the slope of RLAP-MOP's
-#: training time over DDPG's against the planned share (benchmarks/planner_speed.py, benchmarks/planner_speed_result.txt:
-#: "b" of the fresh searches; the cart-pole's networks, net_arch=[50], population 50 x 20 generations, one CPU
-#: thread). RLAP-SOP's: its plan time there plus the 1.7 DDPG steps the rest of a planned step costs RLAP-MOP.
+#: A planned step's cost in steps of SB3's DDPG (its learn() time per step), end to end: the slope of
+#: RLAP-MOP's training time over DDPG's against the planned share (benchmarks/planner_speed.py,
+#: benchmarks/planner_speed_result.txt: "b" of the fresh searches; the cart-pole's networks, net_arch=[50],
+#: population 50 x 20 generations, one CPU thread). RLAP-SOP's: its plan time there plus the 1.7 DDPG steps
+#: the rest of a planned step costs RLAP-MOP.
 PLAN_COST_DDPG_STEPS = {("mop", "torch"): 4.3, ("mop", "pymoo"): 26.6, ("sop", "torch"): 3.0, ("sop", "pymoo"): 23.9}
 #: What RLAP adds to every training step besides planning (the reward model's fit, the imitation term), in DDPG
 #: steps: the same fit's intercept less 1 (1.50 torch, 1.65 pymoo).
