@@ -7,13 +7,14 @@ import datetime
 import os
 import shlex
 import sys
+from dataclasses import dataclass
 from typing import Any
 
 from sb3_rlap.experiments.benchmark.evaluation import ER_GAMMA, EVAL_SEED_OFFSET, max_discounted_return
 from sb3_rlap.experiments.benchmark.executors import EXECUTORS, ExecutorOptions, make_executor
 from sb3_rlap.experiments.benchmark.report import render_table, write_report
 from sb3_rlap.experiments.benchmark.robust_stats import BOOTSTRAP_REPS
-from sb3_rlap.experiments.benchmark.runner import RunSpec, StalePolicy, check_finished, provenance, run_all
+from sb3_rlap.experiments.benchmark.runner import Outcome, RunSpec, StalePolicy, check_finished, provenance, run_all
 from sb3_rlap.experiments.benchmark.settings import ALGO_LABELS, ALGO_ORDER, PAPER_ALGOS, parse_set, resolve_hyperparams
 from sb3_rlap.experiments.registry import benchmark_algorithms
 from sb3_rlap.rlap import RLAP
@@ -187,62 +188,63 @@ def _max_er(env_id: str, given: float | None) -> float | None:
         env.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark described by ``argv`` (default ``sys.argv[1:]``).
+@dataclass(frozen=True)
+class _Resolved:
+    """What the arguments resolve to, checked before anything runs."""
 
-    :return: 0 if every run finished, 1 if some failed (the report still covers the others),
-        2 for invalid arguments or a ``--out`` holding runs made with other settings
-    """
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    command = shlex.join(["sb3-rlap", "benchmark", *argv])
+    algos: list[str]
+    seeds: list[int]
+    hyperparams: dict[str, dict[str, Any]]
+    sources: dict[str, str]
+    timesteps: int
+    eval_freq: int
+    max_er: float | None
+
+
+def _resolve(args: argparse.Namespace) -> _Resolved:
+    """The algorithms, seeds, hyperparameters and budgets ``args`` ask for (``ValueError``, ``KeyError`` or
+    ``OSError`` on invalid ones)."""
     algos = [algo for algo in ALGO_ORDER if algo in args.algos]
-    try:
-        seeds = _seeds(args.seeds)
-        hyperparams, sources = resolve_hyperparams(
-            algos, args.env, args.hyperparams, parse_set(args.overrides), args.critic_lr, args.actor_lr
-        )
-        timesteps = _timesteps(args.timesteps, hyperparams)
-        eval_freq = args.eval_freq or max(timesteps // 20, 1)
-        if timesteps < 1 or eval_freq < 1 or args.eval_episodes < 1:
-            raise ValueError("--timesteps, --eval-freq and --eval-episodes must be >= 1")
-        if args.audit_gate and args.audit_freq < 1:
-            raise ValueError("--audit-gate gates the imitation by the audit: give --audit-freq N (e.g. 1000) too")
-        max_er = _max_er(args.env, args.max_er)
-    except (ValueError, KeyError, OSError) as exc:
-        parser.print_usage(sys.stderr)
-        print(f"sb3-rlap benchmark: error: {exc}", file=sys.stderr)
-        return 2
+    seeds = _seeds(args.seeds)
+    hyperparams, sources = resolve_hyperparams(
+        algos, args.env, args.hyperparams, parse_set(args.overrides), args.critic_lr, args.actor_lr
+    )
+    timesteps = _timesteps(args.timesteps, hyperparams)
+    eval_freq = args.eval_freq or max(timesteps // 20, 1)
+    if timesteps < 1 or eval_freq < 1 or args.eval_episodes < 1:
+        raise ValueError("--timesteps, --eval-freq and --eval-episodes must be >= 1")
+    if args.audit_gate and args.audit_freq < 1:
+        raise ValueError("--audit-gate gates the imitation by the audit: give --audit-freq N (e.g. 1000) too")
+    return _Resolved(algos, seeds, hyperparams, sources, timesteps, eval_freq, _max_er(args.env, args.max_er))
 
-    out_dir = os.path.abspath(args.out)
-    specs = [
-        RunSpec(
-            algo,
-            seed,
-            args.env,
-            hyperparams[algo],
-            timesteps,
-            eval_freq,
-            args.eval_episodes,
-            args.eval_plan,
-            out_dir,
-            args.audit_freq if issubclass(benchmark_algorithms()[algo], RLAP) else 0,  # the audit audits plans
-            args.audit_gate and issubclass(benchmark_algorithms()[algo], RLAP),
-        )
-        for algo in algos
-        for seed in seeds
-    ]
-    stale: StalePolicy = "rerun" if args.rerun_stale else "accept" if args.accept_stale else "refuse"
-    try:
-        # Refuse a folder of runs made with other settings or (unless told) by other code before touching it.
-        check_finished(specs, stale)
-    except ValueError as exc:
-        print(f"sb3-rlap benchmark: error: {exc}", file=sys.stderr)
-        return 2
-    os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "command.txt"), "w") as file:  # before the runs: a long benchmark shows its command
-        file.write(command + "\n")
+
+def _specs(args: argparse.Namespace, resolved: _Resolved, out_dir: str) -> list[RunSpec]:
+    """One run per algorithm and seed; the audit (and its gate) only for algorithms that plan."""
+    specs = []
+    for algo in resolved.algos:
+        plans = issubclass(benchmark_algorithms()[algo], RLAP)
+        for seed in resolved.seeds:
+            specs.append(
+                RunSpec(
+                    algo,
+                    seed,
+                    args.env,
+                    resolved.hyperparams[algo],
+                    resolved.timesteps,
+                    resolved.eval_freq,
+                    args.eval_episodes,
+                    args.eval_plan,
+                    out_dir,
+                    args.audit_freq if plans else 0,
+                    args.audit_gate and plans,
+                )
+            )
+    return specs
+
+
+def _run(args: argparse.Namespace, specs: list[RunSpec], out_dir: str, stale: StalePolicy) -> Outcome:
+    """The runs on ``--executor`` (an interrupted benchmark leaves the runs still going: a rerun collects what
+    they write)."""
     options = ExecutorOptions(
         jobs=max(args.jobs, 1),
         ray_address=args.ray_address,
@@ -255,33 +257,39 @@ def main(argv: list[str] | None = None) -> int:
     executor = make_executor(args.executor, options)
     try:
         outcome = run_all(specs, executor, stale=stale)
-    except BaseException:  # interrupted: leave the runs still going (a rerun collects what they write)
+    except BaseException:
         if executor is not None:
             executor.shutdown(wait=False, cancel_futures=True)
         raise
     if executor is not None:
         executor.shutdown()
+    return outcome
 
+
+def _settings(
+    args: argparse.Namespace, resolved: _Resolved, command: str, outcome: Outcome, stale: StalePolicy
+) -> dict[str, Any]:
+    """The report's record of how it was made."""
     import sb3_rlap
 
-    settings = {
+    return {
         "env_id": args.env,
-        "algos": algos,
-        "seeds": seeds,
-        "timesteps": timesteps,
-        "eval_freq": eval_freq,
+        "algos": resolved.algos,
+        "seeds": resolved.seeds,
+        "timesteps": resolved.timesteps,
+        "eval_freq": resolved.eval_freq,
         "eval_episodes": args.eval_episodes,
         "eval_seed_offset": EVAL_SEED_OFFSET,
         "eval_plan": args.eval_plan,
         "audit_freq": args.audit_freq,
         **({"audit_gate": True} if args.audit_gate else {}),
         "er_gamma": ER_GAMMA,
-        "max_er": max_er,
+        "max_er": resolved.max_er,
         "bootstrap_reps": args.bootstrap_reps,
         "jobs": args.jobs,
         "executor": args.executor,
-        "hyperparams": hyperparams,
-        "hyperparams_sources": sources,
+        "hyperparams": resolved.hyperparams,
+        "hyperparams_sources": resolved.sources,
         "overrides": {"set": args.overrides, "critic_lr": args.critic_lr, "actor_lr": args.actor_lr},
         "command": command,
         "argv": sys.argv,
@@ -294,8 +302,9 @@ def main(argv: list[str] | None = None) -> int:
         },
         "finished_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
-    summary = write_report(out_dir, outcome.records, algos, seeds, settings, outcome.errors)
 
+
+def _print_outcome(summary: dict[str, Any], outcome: Outcome, out_dir: str) -> None:
     print(render_table(summary))
     ran = len(outcome.records) - len(outcome.skipped)
     print(
@@ -309,4 +318,44 @@ def main(argv: list[str] | None = None) -> int:
     for name, error in outcome.errors.items():
         lines = error.strip().splitlines()
         print(f"  FAILED {name}: {lines[-1] if lines else ''} (see {out_dir}/runs/{name}.error.txt)", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark described by ``argv`` (default ``sys.argv[1:]``).
+
+    :return: 0 if every run finished, 1 if some failed (the report still covers the others),
+        2 for invalid arguments or a ``--out`` holding runs made with other settings
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        resolved = _resolve(args)
+    except (ValueError, KeyError, OSError) as exc:
+        parser.print_usage(sys.stderr)
+        print(f"sb3-rlap benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    out_dir = os.path.abspath(args.out)
+    specs = _specs(args, resolved, out_dir)
+    stale: StalePolicy = "rerun" if args.rerun_stale else "accept" if args.accept_stale else "refuse"
+    try:
+        # Refuse a folder of runs made with other settings or (unless told) by other code before touching it.
+        check_finished(specs, stale)
+    except ValueError as exc:
+        print(f"sb3-rlap benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    os.makedirs(out_dir, exist_ok=True)
+    command = shlex.join(["sb3-rlap", "benchmark", *argv])
+    with open(os.path.join(out_dir, "command.txt"), "w") as file:  # before the runs: a long benchmark shows its command
+        file.write(command + "\n")
+    outcome = _run(args, specs, out_dir, stale)
+    summary = write_report(
+        out_dir,
+        outcome.records,
+        resolved.algos,
+        resolved.seeds,
+        _settings(args, resolved, command, outcome, stale),
+        outcome.errors,
+    )
+    _print_outcome(summary, outcome, out_dir)
     return 1 if outcome.errors else 0
