@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import torch as th
 from stable_baselines3.common.preprocessing import get_flattened_obs_dim
@@ -100,3 +101,23 @@ def test_without_batch_norm_the_actor_still_runs_one_pass() -> None:
     model.actor.register_forward_pre_hook(lambda actor, inputs: batches.append(len(inputs[0])))
     model.train(gradient_steps=1, batch_size=32)
     assert batches == [32 + len(model.planned_pairs)]  # the minibatch and the planned states together
+
+
+@pytest.mark.parametrize("cls", [RLAP_MOP, RLAP_MOP_TD3, RLAP_MOP_SAC])
+def test_batch_norm_in_every_network_trains_in_every_mode(cls) -> None:
+    """BatchNorm in the features extractor of the actor, the critics and the reward model (SB3's
+    ``features_extractor_class``): the single transition the fit is scored on, the critic's judgement of the planned
+    states and the trust estimate's pass over the buffer run with the batch statistics frozen, so they neither
+    fail (BatchNorm refuses a batch of one in training mode) nor move the running statistics."""
+    for planning in ("paper", "guarded", "auto"):
+        kwargs = tiny_kwargs(planner_backend="torch", planning=planning, trust_freq=200, trust_window=100)
+        kwargs["policy_kwargs"] = dict(net_arch=[16], features_extractor_class=BatchNormFeatures)
+        if cls is RLAP_MOP_SAC:
+            kwargs.pop("action_noise")
+        model = cls("MlpPolicy", CARTPOLE, **kwargs)
+        model.learn(600)
+        assert model.total_planned_steps > 0 and np.isfinite(model.critic_trust.value)  # estimated
+        norm = model.reward_model.features_extractor.norm
+        before = norm.running_mean.clone(), int(norm.num_batches_tracked)
+        model._score_newest_transition(model.targets())
+        assert th.equal(norm.running_mean, before[0]) and int(norm.num_batches_tracked) == before[1]

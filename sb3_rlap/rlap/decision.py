@@ -18,6 +18,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from sb3_rlap.common.buffers import PlannedPairsBuffer
 from sb3_rlap.common.danger_region import DangerRegion
 from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
+from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
 from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.search_memory import SearchMemory
 
@@ -154,15 +155,16 @@ class DecisionModule(OffPolicyAlgorithm):
     def _estimate_critic_trust(self) -> None:
         """Re-estimate :attr:`critic_trust` from the replay buffer."""
         normalize = self._vec_normalize_env.normalize_obs if self._vec_normalize_env is not None else None
-        self.critic_trust.update(
-            self.num_timesteps,
-            self.replay_buffer,  # type: ignore[arg-type]
-            self.gamma,
-            q_value=self._critic_value,
-            policy_action=lambda obs: self.policy._predict(obs, deterministic=True),
-            to_network=(lambda obs: obs) if normalize is None else normalize,  # type: ignore[arg-type]
-            device=self.device,
-        )
+        with batch_statistics_frozen(self.policy):  # an estimate: the buffer's newest states leave BatchNorm's alone
+            self.critic_trust.update(
+                self.num_timesteps,
+                self.replay_buffer,  # type: ignore[arg-type]
+                self.gamma,
+                q_value=self._critic_value,
+                policy_action=lambda obs: self.policy._predict(obs, deterministic=True),
+                to_network=(lambda obs: obs) if normalize is None else normalize,  # type: ignore[arg-type]
+                device=self.device,
+            )
 
     def _raw_obs(self, obs: np.ndarray) -> np.ndarray:
         """Observations in physical units (before VecNormalize), where the bounds are defined."""

@@ -11,6 +11,7 @@ import torch as th
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_rlap.common.buffers import PlannedPairsBuffer
+from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
 from sb3_rlap.rlap.losses import checked
 
 
@@ -57,7 +58,7 @@ class Imitation(OffPolicyAlgorithm):
         pairs whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
         squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
         if self.guards().imitation_filter == "q":
-            with th.no_grad():
+            with th.no_grad(), batch_statistics_frozen(self.critic):  # a judgement of the planned states, not a fit
                 better = self._critic_value(planned_obs, planned_actions) > self._critic_value(
                     planned_obs, actor_actions.detach()
                 )

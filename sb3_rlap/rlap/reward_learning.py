@@ -25,6 +25,7 @@ from sb3_rlap.common.reward_model import (
 from sb3_rlap.common.statistics import spearman
 from sb3_rlap.common.user_warnings import warn_at_caller
 from sb3_rlap.planners import MultiObjectivePlanner
+from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
 from sb3_rlap.rlap.losses import checked
 
 #: A planned state's objective is "blind" when the model's predictions for PROBE_ACTIONS uniform actions
@@ -166,7 +167,8 @@ class RewardLearning(OffPolicyAlgorithm):
         rewards = th.as_tensor(self.replay_buffer.vector_rewards[row], device=self.device)
         if not th.isfinite(rewards).all():
             return
-        with th.no_grad():
+        # Scoring, not fitting: a BatchNorm layer normalises the one transition by its running statistics.
+        with th.no_grad(), batch_statistics_frozen(self.reward_model):
             actions = th.as_tensor(self.replay_buffer.actions[row], device=self.device)
             predicted = self.reward_model(th.as_tensor(obs, device=self.device), actions)
             truth = targets.transform(rewards)
