@@ -99,3 +99,10 @@ if [ "$phase" = i ]; then
   mop auto_rank_clr --critic-lr 2.5e-5 $rank $all
   for task in v1 v2; do palp $task auto_rank --algos rlap_mop --set planner_backend=torch $rank $all; done
 fi
+# warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
+# on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
+if [ "$phase" = w ]; then
+  mop warm_generations_5 --set warm_generations=5
+  mop warm_generations_5_clr --critic-lr 2.5e-5 --set warm_generations=5
+  palp v2 warm_generations_5 --algos rlap_mop --set planner_backend=torch --set warm_generations=5
+fi
