@@ -5,26 +5,32 @@
 # paths: the paper's algorithm is bitwise unchanged, benchmarks/fingerprints.py), compared by
 # benchmarks/v1/study/summarize.py --rows (docs/results.md). Resumable: finished runs are kept. The critic-lr setting runs last
 # (CLR_SEEDS=10 runs its first 10 seeds, PALP_SEEDS=10 palpation's; a rerun with 30 and 20 adds the rest).
-#   bash benchmarks/v1/confirm/run.sh
+#   bash benchmarks/v1/confirm/run.sh [guarded|auto_rank]    (auto_rank: planning="auto" on the rank estimate at 0.8,
+#   the candidate of the study's phase i, in benchmarks/v1/confirm/auto_rank/)
 set -euo pipefail
-out=${CONFIRM_OUT:-benchmarks/v1/confirm}
+case ${1:-guarded} in
+  guarded) mode="--set planning=guarded" out=${CONFIRM_OUT:-benchmarks/v1/confirm} ;;
+  auto_rank) mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.8"
+    out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank} ;;
+  *) echo "unknown mode ${1}: guarded or auto_rank" >&2; exit 2 ;;
+esac
 # STALE=--accept-stale reuses the runs finished before later commits that keep `guarded` bitwise (fingerprints).
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 ${STALE:-} "$@"; }
 v1=sb3_rlap/MOCartPole-v1
-bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch --set planning=guarded --eval-freq 600 \
+bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch $mode --eval-freq 600 \
   --out $out/cartpole_paper
-bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop --set planner_backend=torch $mode \
   --eval-freq 1000 \
   --out $out/palpation
 # Palpation-v2 (issue 20's calibrated task; DDPG and the paper's RLAP-MOP are benchmarks/v2/palpation).
-bench --env sb3_rlap/Palpation-v2 --seeds 20 --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+bench --env sb3_rlap/Palpation-v2 --seeds 20 --algos rlap_mop --set planner_backend=torch $mode \
   --eval-freq 1000 --out $out/palpation_v2
-bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac --set planning=guarded --eval-freq 600 \
+bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac $mode --eval-freq 600 \
   --out $out/cartpole_td3_sac
 # InvertedPendulum-v5 with the wrapper (DDPG and the paper's RLAP-MOP: benchmarks/v1/inverted_pendulum).
 bench --env InvertedPendulum-v5 --seeds 30 --algos rlap_mop --hyperparams benchmarks/own_env/inverted_pendulum.yml \
-  --set planning=guarded --eval-freq 2500 --eval-episodes 10 --out $out/inverted_pendulum
-bench --env $v1 --seeds "${CLR_SEEDS:-30}" --algos rlap_mop --set planner_backend=torch --set planning=guarded \
+  $mode --eval-freq 2500 --eval-episodes 10 --out $out/inverted_pendulum
+bench --env $v1 --seeds "${CLR_SEEDS:-30}" --algos rlap_mop --set planner_backend=torch $mode \
   --eval-freq 600 \
   --critic-lr 2.5e-5 \
   --out $out/cartpole_critic_lr_2.5e-5
