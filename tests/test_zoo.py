@@ -326,7 +326,7 @@ def test_registration_reaches_every_rl_zoo3_module() -> None:
         for name, entry in zoo_algorithms().items():
             assert module.ALGOS[name] is entry.cls
     for name, entry in zoo_algorithms().items():
-        assert rl_zoo3.exp_manager.HYPERPARAMS_SAMPLER[name] is entry.sampler
+        assert rl_zoo3.exp_manager.HYPERPARAMS_SAMPLER[name] is sampler_of(entry)
         assert rl_zoo3.exp_manager.HYPERPARAMS_CONVERTER[name] is convert_rlap_params
     assert CARTPOLE in gym.registry
     # rl-zoo3's own classes are left as they are: the hyperparameter files go in as arguments.
