@@ -1,0 +1,108 @@
+"""The default's targets on the report seeds: a confirmed mode (``benchmarks/v1/confirm/{mode}/``) against the
+committed runs of DDPG (or the base) and the paper's RLAP-MOP on the same seeds and settings.
+
+    python benchmarks/v1/confirm/targets.py [--mode auto_rank]
+
+Prints per task the rows (mean (std)), Welch's p of the mode against the base and the paper's RLAP-MOP, and
+whether the target holds (Welch at 5 %); a task whose runs are missing is reported as not run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from sb3_rlap.experiments.benchmark.stats import welch
+
+V1 = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: Per task: the committed folder (below benchmarks/v1/) of the base and the paper's RLAP-MOP, the base, the RLAP
+#: algorithm, the mode's folder below confirm/{mode}/, and the target's kind.
+TASKS = {
+    "cart-pole v1, paper lrs": ("cartpole_paper", "ddpg", "rlap_mop", "cartpole_paper", "harmless"),
+    "cart-pole v1, critic lr 2.5e-5": (
+        "cartpole_critic_lr_2.5e-5", "ddpg", "rlap_mop", "cartpole_critic_lr_2.5e-5", "helps ER"
+    ),
+    "Palpation-v1": ("palpation", "ddpg", "rlap_mop", "palpation", "helps ER"),
+    "Palpation-v2": ("../v2/palpation", "ddpg", "rlap_mop", "palpation_v2", "helps SR"),
+    "TD3, cart-pole v1": ("cartpole_td3_sac", "td3", "rlap_mop_td3", "cartpole_td3_sac", "base"),
+    "SAC, cart-pole v1": ("cartpole_td3_sac", "sac", "rlap_mop_sac", "cartpole_td3_sac", "base"),
+    "InvertedPendulum-v5": ("inverted_pendulum", "ddpg", "rlap_mop", "inverted_pendulum", "ER only"),
+}  # fmt: skip
+COLUMNS = ("ER", "SR", "failures_per_1000_steps", "planned_fraction")
+
+
+def per_seed(folder: str, algo: str) -> dict[str, dict]:
+    import json
+
+    path = os.path.join(folder, "summary.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as file:
+        entry = json.load(file)["algorithms"].get(algo)
+    return entry["per_seed"] if entry else {}
+
+
+def column(records: dict[str, dict], key: str) -> np.ndarray:
+    return np.array([np.nan if r.get(key) is None else float(r[key]) for r in records.values()], dtype=float)
+
+
+def cell(values: np.ndarray) -> str:
+    values = values[~np.isnan(values)]
+    return "—" if not len(values) else f"{values.mean():.3g} ({values.std(ddof=1) if len(values) > 1 else 0:.2g})"
+
+
+def verdict(kind: str, mode: dict, base: dict, paper: dict) -> tuple[bool, str]:
+    """Whether the target of ``kind`` holds, and its figures."""
+
+    def test(key: str, other: dict) -> tuple[float, float]:
+        return welch(column(mode, key), column(other, key))
+
+    below = lambda t, p: t < 0 and p < 0.05  # noqa: E731
+    above = lambda t, p: t > 0 and p < 0.05  # noqa: E731
+    er, fail = test("ER", base), test("failures_per_1000_steps", base)
+    if kind == "harmless":
+        sr_gap = np.nanmean(column(mode, "SR")) - np.nanmean(column(base, "SR"))
+        return not below(*er) and sr_gap >= -0.05 and not above(*fail), (
+            f"ER p {er[1]:.2g} (t {er[0]:+.2f}), SR - base's {sr_gap:+.3f}, failures p {fail[1]:.2g} (t {fail[0]:+.2f})"
+        )
+    if kind == "base":
+        return not below(*er) and not above(*fail), f"ER p {er[1]:.2g} (t {er[0]:+.2f}), failures p {fail[1]:.2g}"
+    if kind == "ER only":
+        return not below(*er), f"ER p {er[1]:.2g} (t {er[0]:+.2f})"
+    metric = kind.split()[1]
+    vs_base, vs_paper = test(metric, base), test(metric, paper)
+    return above(*vs_base) and not below(*vs_paper), (
+        f"{metric} vs base p {vs_base[1]:.2g} (t {vs_base[0]:+.2f}), "
+        f"vs paper p {vs_paper[1]:.2g} (t {vs_paper[0]:+.2f})"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mode", default="auto_rank", help="the folder under benchmarks/v1/confirm/")
+    args = parser.parse_args()
+    lines = []
+    for task, (folder, base, algo, mode_folder, kind) in TASKS.items():
+        rows = {
+            "base": per_seed(os.path.join(V1, folder), base),
+            "paper": per_seed(os.path.join(V1, folder), algo),
+            args.mode: per_seed(os.path.join(V1, "confirm", args.mode, mode_folder), algo),
+        }
+        print(f"\n### {task} (report seeds)\n")
+        print("| row | seeds | " + " | ".join(COLUMNS) + " |")
+        print("|---|---|" + "---|" * len(COLUMNS))
+        for name, records in rows.items():
+            print(f"| {name} | {len(records)} | " + " | ".join(cell(column(records, key)) for key in COLUMNS) + " |")
+        mode = rows[args.mode]
+        if not rows["base"] or len(mode) < len(rows["base"]):
+            lines.append(f"{task}: not run ({len(mode)} of {len(rows['base'])} seeds)")
+            continue
+        holds, detail = verdict(kind, mode, rows["base"], rows["paper"])
+        lines.append(f"{task}: {'holds' if holds else 'FAILS'} ({detail}; {len(mode)} seeds)")
+    print("\n" + "\n".join(f"- {line}" for line in lines))
+
+
+if __name__ == "__main__":
+    main()
