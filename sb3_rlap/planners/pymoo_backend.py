@@ -102,7 +102,37 @@ def _checked(n_generations: int) -> int:
     return int(n_generations)
 
 
-class PymooNSGA2Planner(MultiObjectivePlanner):
+class _OneRunPerState:
+    """``plan`` and ``resume`` of a planner that runs pymoo once per state: a resumed run starts from the given
+    population (pymoo's sampling) and runs ``n_generations`` generations; ``_plan`` runs them."""
+
+    population_size: int
+    action_dim: int
+
+    def plan(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
+    ) -> PlanResult:
+        return self._plan(obs, model, rng, warm_start)
+
+    def resume(
+        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
+    ) -> PlanResult:
+        initial = _resumed(population, len(obs), self.population_size, self.action_dim)
+        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
+
+    def _plan(
+        self,
+        obs: th.Tensor,
+        model: PlanningModel,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: np.ndarray | None = None,
+        n_offspring: int = 0,
+    ) -> PlanResult:
+        raise NotImplementedError
+
+
+class PymooNSGA2Planner(_OneRunPerState, MultiObjectivePlanner):
     """RLAP-MOP's planner on pymoo's ``NSGA2`` (see :class:`MultiObjectivePlanner`)."""
 
     def _search_one(
@@ -155,17 +185,6 @@ class PymooNSGA2Planner(MultiObjectivePlanner):
         runs = [self._search_one(i, state, model, rng, warm_start, start, n_offspring) for i, state in enumerate(obs)]
         return th.cat([population for population, _ in runs]), th.cat([rank for _, rank in runs])
 
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        return self._plan(obs, model, rng, warm_start)
-
-    def resume(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
-    ) -> PlanResult:
-        initial = _resumed(population, len(obs), self.population_size, self.action_dim)
-        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
-
     def _plan(
         self,
         obs: th.Tensor,
@@ -189,19 +208,8 @@ class PymooNSGA2Planner(MultiObjectivePlanner):
         )
 
 
-class PymooGAPlanner(SingleObjectivePlanner):
+class PymooGAPlanner(_OneRunPerState, SingleObjectivePlanner):
     """RLAP-SOP's planner on pymoo's single-objective ``GA`` (see :class:`SingleObjectivePlanner`)."""
-
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        return self._plan(obs, model, rng, warm_start)
-
-    def resume(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
-    ) -> PlanResult:
-        initial = _resumed(population, len(obs), self.population_size, self.action_dim)
-        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
 
     def _plan(
         self,
