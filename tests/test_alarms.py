@@ -157,10 +157,23 @@ def test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs() -> None:
     message = str(warning.message)
     assert model.planned_share_warned and model.total_planned_steps > 0.25 * 1100
     assert "a planned step costs about 4.3 DDPG steps with the torch planner" in message
-    assert "benchmarks/planner_speed_result.txt" in message and "this model's is 8 x 3" in message
+    assert "benchmarks/planner_speed_result.txt" in message and "this model's searches: 8 x 3)" in message
+    assert "warm_generations=5 resumes the searches of consecutive planned steps: about 2.3 DDPG steps" in message
     assert "raise danger_fraction (now 0.05" in message and "state_bounds" in message
     line = learn_line(test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs)
     assert (warning.filename, warning.lineno) == (__file__, line)
+
+
+def test_the_planned_share_alarm_prices_warm_started_searches_at_their_measured_cost() -> None:
+    kwargs = tiny_kwargs(danger_fraction=0.05, warm_generations=2)
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **kwargs)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        model.learn(1100, log_interval=1)
+    (message,) = [str(w.message) for w in record if PLANNED_SHARE in str(w.message)]
+    assert "a planned step costs about 2.3 DDPG steps with the torch planner" in message
+    assert "warm_generations=5, net_arch=[50]" in message and "resumed searches 2 generations" in message
+    assert "resumes the searches of consecutive" not in message  # the hint is for fresh searches only
 
 
 def test_a_planned_share_below_the_alarm_is_not_warned() -> None:

@@ -51,6 +51,10 @@ PLANNED_SHARE_STEPS = 1000
 #: population 50 x 20 generations, one CPU thread). RLAP-SOP's: its plan time there plus the 1.7 DDPG steps
 #: the rest of a planned step costs RLAP-MOP.
 PLAN_COST_DDPG_STEPS = {("mop", "torch"): 4.3, ("mop", "pymoo"): 26.6, ("sop", "torch"): 3.0, ("sop", "pymoo"): 23.9}
+#: The same slope with warm_generations=5 (the same fit's warm-started runs; measured for RLAP-MOP only): a run
+#: of consecutive planned steps resumes every search after its first.
+WARM_PLAN_COST_DDPG_STEPS = {("mop", "torch"): 2.3, ("mop", "pymoo"): 11.0}
+WARM_PLAN_COST_GENERATIONS = 5
 #: What RLAP adds to every training step besides planning (the reward model's fit, the imitation term), in DDPG
 #: steps: the same fit's intercept less 1 (1.50 torch, 1.65 pymoo).
 GRADIENT_COST_DDPG_STEPS = 0.5
@@ -491,12 +495,14 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self._reset_planner_stats()
         super().dump_logs()
 
-    def _plan_cost(self) -> float | None:
-        """A plan's measured cost in DDPG steps (:data:`PLAN_COST_DDPG_STEPS`); ``None`` for a ``planner_class``."""
+    def _plan_cost(self, warm: bool) -> float | None:
+        """A plan's measured cost in DDPG steps, of fresh searches (:data:`PLAN_COST_DDPG_STEPS`) or, with ``warm``,
+        warm-started ones (:data:`WARM_PLAN_COST_DDPG_STEPS`); ``None`` where it was not measured (a
+        ``planner_class``, RLAP-SOP's warm-started searches)."""
         if self.planner_class is not None:
             return None
         kind = "mop" if isinstance(self.planner, MultiObjectivePlanner) else "sop"
-        return PLAN_COST_DDPG_STEPS.get((kind, self.planner_backend))
+        return (WARM_PLAN_COST_DDPG_STEPS if warm else PLAN_COST_DDPG_STEPS).get((kind, self.planner_backend))
 
     def _warn_planned_share(self) -> None:
         """Warn once per model where the planner ran at more than ``PLANNED_SHARE_ALARM`` of the steps decided over
@@ -512,18 +518,32 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         if share <= PLANNED_SHARE_ALARM or self.planned_share_warned:
             return
         self.planned_share_warned = True
-        cost = self._plan_cost()
+        warm = self.warm_generations is not None
+        cost = self._plan_cost(warm)
+        searches = f"{self.population_size} x {self.n_generations}"
+        if warm:
+            searches += f", resumed searches {self.warm_generations} generations"
         if cost is None:
-            price = "the plans of a planner_class are not measured here: compare rlap/planner_ms with a DDPG step"
+            price = (
+                f"the plans of this planner are not measured here (this model's searches: {searches}): compare "
+                "rlap/planner_ms with a DDPG step"
+            )
         else:
+            measured = f"warm_generations={WARM_PLAN_COST_GENERATIONS}" if warm else "20 generations"
             price = (
                 f"a planned step costs about {cost:g} DDPG steps with the {self.planner_backend} planner "
-                f"(population 50 x 20 generations, net_arch=[50], one CPU thread: benchmarks/planner_speed_result.txt; "
-                f"this model's is {self.population_size} x {self.n_generations}), so training runs at about "
+                f"(population 50, {measured}, net_arch=[50], one CPU thread: benchmarks/planner_speed_result.txt; "
+                f"this model's searches: {searches}), so training runs at about "
                 f"{1.0 + GRADIENT_COST_DDPG_STEPS + share * cost:.1f}x DDPG's time"
             )
             if self.planner_backend != "torch":
                 price += " (planner_backend='torch' plans several times faster)"
+            warm_cost = self._plan_cost(True)
+            if not warm and warm_cost is not None:
+                price += (
+                    f" (warm_generations={WARM_PLAN_COST_GENERATIONS} resumes the searches of consecutive planned "
+                    f"steps: about {warm_cost:g} DDPG steps a planned step)"
+                )
         warn_at_caller(
             f"RLAP planned at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
             f"rlap/planned_fraction counts the executed plans): {price}, and on those steps the planner, not the "
