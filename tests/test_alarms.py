@@ -209,10 +209,21 @@ def test_objective_conflict_tells_agreeing_objectives_from_a_trade_off() -> None
     rising = th.linspace(0.0, 1.0, 16)[None, :, None]
     model._reset_blind_counts()
     model._count_conflict(th.cat([rising, 2 * rising], dim=-1))  # both rise with the action: no pair conflicts
-    assert model._reward_fit_stats(1)["rlap/objective_conflict"] == 0.0
+    assert model._reward_fit_stats()["rlap/objective_conflict"] == 0.0
     model._reset_blind_counts()
     model._count_conflict(th.cat([rising, -rising], dim=-1))  # one falls as the other rises: every pair does
-    assert model._reward_fit_stats(1)["rlap/objective_conflict"] == 1.0
+    assert model._reward_fit_stats()["rlap/objective_conflict"] == 1.0
+
+
+def test_the_blind_probe_runs_at_every_eighth_planning_call_and_counts_over_the_states_it_probed() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    model._reset_blind_counts()
+    obs = th.zeros(2, model.observation_space.shape[0])
+    for _ in range(2 * reward_learning.PROBE_EVERY + 1):
+        model._count_blind(obs)
+    assert model._probed_states == 3 * 2  # calls 0, 8 and 16, two states each
+    fractions = [value for key, value in model._reward_fit_stats().items() if "blind_fraction" in key]
+    assert fractions and all(0.0 <= value <= 1.0 for value in fractions)
 
 
 class _Windows(KVWriter):

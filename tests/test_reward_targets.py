@@ -156,11 +156,11 @@ def test_blind_model_is_caught_and_a_good_one_is_not() -> None:
     with pytest.warns(RuntimeWarning, match="blind to objective 0"):
         blind.learn(300, reset_num_timesteps=False, log_interval=1)
     assert blind.blind_warned == {0, 1}
-    # Counted too: blind to the action everywhere, the model is blind at every state planned in each window (the
-    # first also holds the steps planned before its weights were cut).
+    # Counted too: blind to the action everywhere, the model is blind at every state probed in each window (the
+    # first also holds the states probed before its weights were cut).
     for j in (0, 1):
-        fractions = [row[f"rlap/blind_fraction_obj{j}"] for row in windows.rows if row["rlap/planner_calls"] > 0]
-        assert len(fractions) > 1 and fractions[0] > 0 and set(fractions[1:]) == {1.0}, fractions
+        fractions = [row[f"rlap/blind_fraction_obj{j}"] for row in windows.rows if f"rlap/blind_fraction_obj{j}" in row]
+        assert len(fractions) > 1 and 0 <= fractions[0] <= 1 and set(fractions[1:]) == {1.0}, fractions
 
 
 def test_bound_objectives_are_planning_only() -> None:

@@ -32,6 +32,9 @@ from sb3_rlap.rlap.losses import checked
 #: spread less than BLIND_FRACTION of that objective's spread in the replay buffer (in the fitted space).
 PROBE_ACTIONS = 16
 BLIND_FRACTION = 1e-3
+#: The probe (and the objectives' conflict on it) runs at every PROBE_EVERY-th planning call, the first included:
+#: at every call it cost a quarter of a DDPG step per planned step, the search's own cost being 1.5-4.
+PROBE_EVERY = 8
 #: The reward model's fit is scored on the newest transition of every FIT_EVERY-th train() call, before
 #: any gradient step has seen it (a held-back sample), over a window of the last FIT_WINDOW such rows.
 FIT_EVERY = 4
@@ -104,10 +107,12 @@ class RewardLearning(OffPolicyAlgorithm):
         self._probe_actions = th.as_tensor(probes, dtype=th.float32, device=self.device)
         self._fit_window: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=FIT_WINDOW)
         self._fit_calls = 0
+        self._probe_calls = 0
         self._targets: RewardTargets | None = None
 
     def _reset_blind_counts(self) -> None:
         self._blind_counts = np.zeros(self.reward_dim or 1, dtype=np.int64)
+        self._probed_states = 0
         self._conflict_total = 0.0
         self._conflict_states = 0
 
@@ -265,11 +270,15 @@ class RewardLearning(OffPolicyAlgorithm):
         return value
 
     def _count_blind(self, obs: th.Tensor) -> None:
-        """Count, per objective, the states at which the model's predictions for uniform probe actions spread
-        less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer; warn once per objective.
-        Under RLAP-MOP also sum the probes' conflict (:meth:`_count_conflict`)."""
+        """At every ``PROBE_EVERY``-th call: count, per objective, the states at which the model's predictions for
+        uniform probe actions spread less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer;
+        warn once per objective. Under RLAP-MOP also sum the probes' conflict (:meth:`_count_conflict`)."""
+        calls, self._probe_calls = self._probe_calls, self._probe_calls + 1
+        if calls % PROBE_EVERY:
+            return
         targets = self.targets()
         k, n_probe = len(obs), len(self._probe_actions)
+        self._probed_states += k
         values = self.reward_model(obs.repeat_interleave(n_probe, dim=0), self._probe_actions.repeat(k, 1))
         if isinstance(getattr(self, "planner", None), MultiObjectivePlanner):
             self._count_conflict(values.reshape(k, n_probe, -1))
@@ -304,12 +313,13 @@ class RewardLearning(OffPolicyAlgorithm):
         self._conflict_total += float(conflict.sum())
         self._conflict_states += len(values)
 
-    def _reward_fit_stats(self, planned_steps: int) -> dict[str, float]:
-        """The learner's ``rlap/*`` scalars of a log window with ``planned_steps`` planned steps."""
+    def _reward_fit_stats(self) -> dict[str, float]:
+        """The learner's ``rlap/*`` scalars of a log window (the blind fractions where its planned states were
+        probed)."""
         stats: dict[str, float] = {"rlap/nonfinite_reward_rows": self.nonfinite_reward_rows}
-        if planned_steps:
+        if self._probed_states:
             for j, count in enumerate(self._blind_counts):
-                stats[f"rlap/blind_fraction_obj{j}"] = float(count) / planned_steps
+                stats[f"rlap/blind_fraction_obj{j}"] = float(count) / self._probed_states
         if self._conflict_states:
             stats["rlap/objective_conflict"] = self._conflict_total / self._conflict_states
         return stats

@@ -481,7 +481,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         raised where they are logged, :meth:`dump_logs`)."""
         stats = self._decision_stats()
         stats["rlap/msd_coef"] = self.current_msd_coef
-        stats.update(self._reward_fit_stats(self._planned_steps))
+        stats.update(self._reward_fit_stats())
         stats.update(self.fit_quality())
         return stats
 
