@@ -101,8 +101,10 @@ if [ "$phase" = i ]; then
 fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
+# planning=paper named: the paper rows ran it as the default.
 if [ "$phase" = w ]; then
-  mop warm_generations_5 --set warm_generations=5
-  mop warm_generations_5_clr --critic-lr 2.5e-5 --set warm_generations=5
-  palp v2 warm_generations_5 --algos rlap_mop --set planner_backend=torch --set warm_generations=5
+  warm="--set planning=paper --set warm_generations=5"
+  mop warm_generations_5 $warm
+  mop warm_generations_5_clr --critic-lr 2.5e-5 $warm
+  palp v2 warm_generations_5 --algos rlap_mop --set planner_backend=torch $warm
 fi
