@@ -191,7 +191,7 @@ def test_set_goes_to_the_algorithms_that_take_it(tmp_path) -> None:
     per_algo = tmp_path / "per_algo.yml"
     per_algo.write_text("rlap_mop:\n  sb3_rlap/MOCartPole-v0:\n    n_timesteps: 700\n")
     params, sources = resolve_hyperparams(["ddpg", "rlap_mop"], ENV, str(per_algo))
-    assert params["rlap_mop"] == {"n_timesteps": 700} and params["ddpg"]["n_timesteps"] == 6000
+    assert params["rlap_mop"] == {"n_timesteps": 700, "planning": "paper"} and params["ddpg"]["n_timesteps"] == 6000
     assert sources["ddpg"].endswith("ddpg.yml")
 
 
@@ -262,6 +262,24 @@ def test_a_run_killed_while_writing_is_rerun_on_resume(tmp_path) -> None:
     assert main(argv) == 0
     assert json.loads((out / "runs" / "ddpg_seed0.json").read_text())["curve"] == record["curve"]
     assert not list((out / "runs").glob("*.tmp*"))
+
+
+def test_a_run_names_its_planning_mode_and_one_stored_without_it_ran_the_papers(tmp_path, capsys) -> None:
+    resolved, _ = resolve_hyperparams(["ddpg", "rlap_mop"], ENV)
+    assert resolved["rlap_mop"]["planning"] == "paper" and "planning" not in resolved["ddpg"]  # the default, named
+    out = tmp_path / "unnamed"
+    argv = ["--env", ENV, "--algos", "rlap_mop", "--seeds", "1", "--timesteps", "100", "--eval-freq", "100"]
+    argv += ["--eval-episodes", "2", "--jobs", "1", "--bootstrap-reps", str(REPS), "--out", str(out), *CHEAP_PLANNER]
+    assert main(argv) == 0
+    path = out / "runs" / "rlap_mop_seed0.json"
+    record = json.loads(path.read_text())
+    assert record["config"]["hyperparams"].pop("planning") == "paper"
+    path.write_text(json.dumps(record))  # as runs were recorded before the benchmark named the mode
+    capsys.readouterr()
+    assert main([*argv, "--set", "planning=paper"]) == 0  # the same run: reused
+    assert "0 run(s) finished, 1 skipped" in capsys.readouterr().out
+    assert main([*argv, "--set", "planning=auto"]) == 2  # another mode is another setting
+    assert "hyperparams differ" in capsys.readouterr().err
 
 
 def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:

@@ -1,4 +1,4 @@
-"""The planning guards of issue 19: execution off, trust region, acceptance by the critic, Q-filtered imitation."""
+"""The planning guards: execution off, trust region, acceptance by the critic, Q-filtered imitation."""
 
 from __future__ import annotations
 

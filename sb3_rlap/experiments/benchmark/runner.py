@@ -31,6 +31,8 @@ import numpy as np
 import torch as th
 from tqdm.auto import tqdm
 
+from sb3_rlap.experiments.benchmark.settings import with_planning
+
 RUNS_DIR = "runs"
 # The installed sb3_rlap package: algorithms, planners, envs, harness and hyperparameter files.
 PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -272,7 +274,7 @@ def load_finished(spec: RunSpec) -> dict[str, Any] | None:
         return None
     with open(spec.result_path) as file:
         record = json.load(file)
-    stored, current = record.get("config", {}), spec.config()
+    stored, current = with_planning(record.get("config", {})), spec.config()
     if stored != current:
         differing = sorted(key for key in set(stored) | set(current) if stored.get(key) != current.get(key))
         raise ValueError(

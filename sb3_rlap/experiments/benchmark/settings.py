@@ -63,6 +63,29 @@ def accepted_keys(algo: str) -> frozenset[str]:
     return frozenset(_init_parameters(benchmark_algorithms()[algo]) | ZOO_KEYS)
 
 
+def default_planning(algo: str) -> str | None:
+    """The planning mode ``algo`` runs with when its hyperparameters name none: its constructor's default
+    (``None`` for an algorithm without planning, or one not registered)."""
+    cls = benchmark_algorithms().get(algo)
+    parameter = None if cls is None else inspect.signature(cls.__init__).parameters.get("planning")
+    return None if parameter is None else parameter.default
+
+
+#: The planning mode of a stored run whose hyperparameters name none: runs were recorded without it while the
+#: paper's was the default.
+UNNAMED_PLANNING = "paper"
+
+
+def with_planning(config: dict[str, Any]) -> dict[str, Any]:
+    """A stored run's configuration with its planning mode named (:data:`UNNAMED_PLANNING` where it names none),
+    to compare with the configuration of a run now, which always names it (:func:`resolve_hyperparams`)."""
+    hyperparams = config.get("hyperparams")
+    planned = default_planning(config.get("algo", "")) is not None
+    if not isinstance(hyperparams, dict) or "planning" in hyperparams or not planned:
+        return config
+    return {**config, "hyperparams": {**hyperparams, "planning": UNNAMED_PLANNING}}
+
+
 def parse_value(text: str) -> Any:
     """A ``--set`` value: YAML (``[0, 1]``, ``true``, ``none`` stays the string ``"none"``), and numbers
     such as ``1e-4`` that YAML 1.1 reads as strings become floats."""
@@ -138,7 +161,8 @@ def resolve_hyperparams(
     :param overrides: ``--set`` values
     :param critic_lr: ``--critic-lr`` (the ``learning_rate`` key)
     :param actor_lr: ``--actor-lr`` (the ``actor_learning_rate`` key)
-    :return: ``({algo: hyperparameters}, {algo: source file})``
+    :return: ``({algo: hyperparameters}, {algo: source file})``, an RLAP algorithm's with its ``planning`` mode
+        named (the constructor's default where no source names one)
     :raises ValueError: for a ``--set`` key that no selected algorithm accepts
     """
     overrides = dict(overrides or {})
@@ -156,5 +180,8 @@ def resolve_hyperparams(
     for algo in algos:
         params, sources[algo] = base_hyperparams(algo, env_id, path)
         params.update({key: value for key, value in overrides.items() if key in accepted_keys(algo)})
+        mode = default_planning(algo)
+        if mode is not None:  # named, so that a run's record says which mode it ran whatever the default
+            params.setdefault("planning", mode)
         resolved[algo] = params
     return resolved, sources
