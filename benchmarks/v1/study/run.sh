@@ -99,6 +99,16 @@ if [ "$phase" = i ]; then
   mop auto_rank_clr --critic-lr 2.5e-5 $rank $all
   for task in v1 v2; do palp $task auto_rank --algos rlap_mop --set planner_backend=torch $rank $all; done
 fi
+# SAC (then TD3) on the tuning seeds 100-109: the base, auto on rank at 0.8, the paper's and the guarded mode, the rows a
+# next candidate for the default is judged on (auto missed SAC's report-seed target, docs/results.md); no choice here.
+if [ "$phase" = j ]; then
+  for base in sac td3; do
+    bench $base --algos $base
+    bench ${base}_auto_rank --algos rlap_mop_$base $rank
+    bench ${base}_paper --algos rlap_mop_$base --set planning=paper
+    bench ${base}_guarded --algos rlap_mop_$base --set planning=guarded
+  done
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
