@@ -109,6 +109,14 @@ if [ "$phase" = j ]; then
     bench ${base}_guarded --algos rlap_mop_$base --set planning=guarded
   done
 fi
+# auto on the rank estimate with SAC's own threshold, 0.5 (CHOICE.md, phase k; read off phase j's windows): the
+# candidate on the tuning seeds 100-119, SAC and its paper and guarded rows extended to 110-119 (in more/).
+if [ "$phase" = k ]; then
+  bench more/sac --algos sac $more
+  bench sac_auto_rank_0.5 --algos rlap_mop_sac --set planning=auto --set trust_estimate=rank --set trust_threshold=0.5 $all
+  bench more/sac_paper --algos rlap_mop_sac --set planning=paper $more
+  bench more/sac_guarded --algos rlap_mop_sac --set planning=guarded $more
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
