@@ -5,18 +5,26 @@
 # paths: the paper's algorithm is bitwise unchanged, benchmarks/fingerprints.py), compared by
 # benchmarks/v1/study/summarize.py --rows (docs/results.md). Resumable: finished runs are kept. The critic-lr setting runs last
 # (CLR_SEEDS=10 runs its first 10 seeds, PALP_SEEDS=10 palpation's; a rerun with 30 and 20 adds the rest).
-#   bash benchmarks/v1/confirm/run.sh [guarded|auto_rank]    (auto_rank: planning="auto" on the rank estimate at 0.8,
-#   the candidate of the study's phase i, in benchmarks/v1/confirm/auto_rank/)
+#   bash benchmarks/v1/confirm/run.sh [guarded|auto_rank|auto_rank_sac_0.5]    (auto_rank: planning="auto" on the
+#   rank estimate at 0.8, the candidate of the study's phase i, in benchmarks/v1/confirm/auto_rank/;
+#   auto_rank_sac_0.5: the same with SAC's threshold 0.5, phase k's candidate, which trains DDPG and TD3 bitwise as
+#   auto_rank does: only its SAC runs, in benchmarks/v1/confirm/auto_rank_sac_0.5/)
 set -euo pipefail
 case ${1:-guarded} in
   guarded) mode="--set planning=guarded" out=${CONFIRM_OUT:-benchmarks/v1/confirm} ;;
   auto_rank) mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.8"
     out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank} ;;
-  *) echo "unknown mode ${1}: guarded or auto_rank" >&2; exit 2 ;;
+  auto_rank_sac_0.5) mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.5"
+    out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank_sac_0.5} ;;
+  *) echo "unknown mode ${1}: guarded, auto_rank or auto_rank_sac_0.5" >&2; exit 2 ;;
 esac
 # STALE=--accept-stale reuses the runs finished before later commits that keep `guarded` bitwise (fingerprints).
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 ${STALE:-} "$@"; }
 v1=sb3_rlap/MOCartPole-v1
+if [ "${1:-}" = auto_rank_sac_0.5 ]; then
+  bench --env $v1 --seeds 10 --algos rlap_mop_sac $mode --eval-freq 600 --out $out/cartpole_td3_sac
+  exit
+fi
 bench --env $v1 --seeds 30 --algos rlap_mop --set planner_backend=torch $mode --eval-freq 600 \
   --out $out/cartpole_paper
 bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop --set planner_backend=torch $mode \

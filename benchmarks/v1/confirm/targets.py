@@ -1,10 +1,12 @@
 """The default's targets on the report seeds: a confirmed mode (``benchmarks/v1/confirm/{mode}/``) against the
 committed runs of DDPG (or the base) and the paper's RLAP-MOP on the same seeds and settings.
 
-    python benchmarks/v1/confirm/targets.py [--mode auto_rank]
+    python benchmarks/v1/confirm/targets.py [--mode auto_rank] [--reuse auto_rank]
 
-Prints per task the rows (mean (std)), Welch's p of the mode against the base and the paper's RLAP-MOP, and
-whether the target holds (Welch at 5 %); a task whose runs are missing is reported as not run.
+``--reuse`` names a confirmed mode whose runs stand for this mode's on the tasks it did not run (a mode that trains
+those tasks bitwise as that one does, benchmarks/fingerprints.py). Prints per task the rows (mean (std)), Welch's p
+of the mode against the base and the paper's RLAP-MOP, and whether the target holds (Welch at 5 %); a task whose
+runs are missing is reported as not run.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ def verdict(kind: str, mode: dict, base: dict, paper: dict) -> tuple[bool, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mode", default="auto_rank", help="the folder under benchmarks/v1/confirm/")
+    parser.add_argument("--reuse", help="the folder under benchmarks/v1/confirm/ of the tasks --mode did not run")
     args = parser.parse_args()
     lines = []
     for task, (folder, base, algo, mode_folder, kind) in TASKS.items():
@@ -90,7 +93,10 @@ def main() -> None:
             "paper": per_seed(os.path.join(V1, folder), algo),
             args.mode: per_seed(os.path.join(V1, "confirm", args.mode, mode_folder), algo),
         }
-        print(f"\n### {task} (report seeds)\n")
+        reused = not rows[args.mode] and args.reuse is not None
+        if reused:
+            rows[args.mode] = per_seed(os.path.join(V1, "confirm", args.reuse, mode_folder), algo)
+        print(f"\n### {task} (report seeds{f'; the {args.mode} row is {args.reuse}' if reused else ''})\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + " |")
         print("|---|---|" + "---|" * len(COLUMNS))
         for name, records in rows.items():
