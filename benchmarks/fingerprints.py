@@ -17,6 +17,7 @@ import torch as th
 
 import sb3_rlap
 from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3, RLAP_SOP, DDPGBaseline
+from sb3_rlap.experiments.benchmark.settings import parse_value
 
 ENV = "sb3_rlap/MOCartPole-v1"
 SMALL = dict(policy_kwargs=dict(net_arch=[50]), learning_starts=200, batch_size=64, buffer_size=6000)
@@ -42,10 +43,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=1200)
     parser.add_argument("--seed", type=int, default=3)
-    parser.add_argument("--extra", default="", help="KEY=VALUE,... passed to every RLAP case (e.g. planning=paper)")
+    parser.add_argument(
+        "--extra", default="", help="KEY=VALUE,... passed to every RLAP case, parsed as --set's (e.g. planning=paper)"
+    )
     args = parser.parse_args()
     th.set_num_threads(1)
-    extra = dict(item.split("=", 1) for item in args.extra.split(",") if item)
+    extra = {key: parse_value(value) for key, value in (item.split("=", 1) for item in args.extra.split(",") if item)}
     for name, (cls, kwargs) in CASES.items():
         more = {} if cls is DDPGBaseline else extra
         model = cls("MlpPolicy", ENV, seed=args.seed, device="cpu", **SMALL, **kwargs, **more)  # type: ignore[operator]

@@ -98,6 +98,15 @@ def test_auto_guards_only_while_the_critic_is_trusted() -> None:
     assert guarded.guards().plan_acceptance == "q"  # whatever the trust
 
 
+def test_trust_unestimated_keeps_the_guards_until_the_first_estimate() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_unestimated=True))
+    assert np.isnan(model.critic_trust.value) and model.guards().plan_acceptance == "q"
+    model.critic_trust.estimates["r2"] = 0.4  # measured, and not trusted: the paper's behaviour
+    assert model.guards() is NO_GUARDS
+    model.critic_trust.estimates["r2"] = float("nan")  # too few completed episodes again
+    assert model.guards().imitation_filter == "q"
+
+
 def test_auto_estimates_in_training_logs_and_saves_the_trust(tmp_path) -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_freq=200, trust_window=200))
     model.learn(1000)

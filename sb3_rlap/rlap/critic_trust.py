@@ -78,15 +78,17 @@ class CriticTrust:
 
     :param window: transitions of completed episodes read per estimate (the newest)
     :param freq: environment steps between two estimates
-    :param threshold: the critic is trusted while the estimate (:attr:`value`) is at least this (NaN, before the
-        first estimate: not)
+    :param threshold: the critic is trusted while the estimate (:attr:`value`) is at least this
     :param estimate: which statistic :attr:`value` is, ``"r2"`` or ``"rank"``
+    :param unestimated: whether the critic counts as trusted while it has no estimate (NaN: before the first one,
+        or with fewer than :data:`MIN_TRANSITIONS` transitions of completed episodes)
     """
 
     window: int = 2000
     freq: int = 1000
     threshold: float = 0.5
     estimate: str = "r2"
+    unestimated: bool = False
     #: the newest estimates, ``{"rank": ..., "r2": ...}`` (NaN until enough episodes have completed)
     estimates: dict[str, float] = field(default_factory=lambda: {"rank": float("nan"), "r2": float("nan")})
     #: ``num_timesteps`` of the newest estimate (-1: none yet)
@@ -112,7 +114,8 @@ class CriticTrust:
 
     @property
     def trusted(self) -> bool:
-        return bool(self.value >= self.threshold)  # NaN compares False
+        value = self.value
+        return self.unestimated if np.isnan(value) else bool(value >= self.threshold)
 
     def due(self, num_timesteps: int) -> bool:
         return (

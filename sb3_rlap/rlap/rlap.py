@@ -167,6 +167,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         at least this
     :param trust_estimate: the statistic of the critic's trust that ``trust_threshold`` applies to: ``"r2"`` (the
         R² of the realised return by Q) or ``"rank"`` (Spearman's rank correlation of the two)
+    :param trust_unestimated: under ``planning="auto"``, whether the guards are in force while the critic's trust
+        has no estimate (until the estimate ``trust_freq`` steps in, or while too few episodes have completed):
+        ``False``, the paper's behaviour until the critic is measured; ``True``, the guarded mode's
     :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
     :param trust_freq: environment steps between two estimates of the critic's trust
     :param warm_generations: warm-started searches: where an env's previous step was planned too (and did not end
@@ -219,6 +222,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         imitation_filter: str | None = None,
         trust_threshold: float = 0.5,
         trust_estimate: str = "r2",
+        trust_unestimated: bool = False,
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,
@@ -279,7 +283,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.plan_acceptance = guards["plan_acceptance"]
         self.acceptance_margin = acceptance_margin
         self.imitation_filter = guards["imitation_filter"]
-        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold, trust_estimate)
+        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold, trust_estimate, trust_unestimated)
         self.warm_generations = None if warm_generations is None else int(warm_generations)
         # Training state (saved): each env's final population of the previous step, for warm_generations.
         self.search_memory = SearchMemory()

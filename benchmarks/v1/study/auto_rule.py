@@ -1,10 +1,10 @@
-"""Phase h's rule (CHOICE.md) on the tuning seeds: ``planning="auto"`` against DDPG and the paper's RLAP-MOP,
-with the guarded RLAP-MOP beside them, on each task of the study.
+"""The rules of phases h, i and l (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base (DDPG, TD3
+or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
 
     python benchmarks/v1/study/auto_rule.py [--auto auto_rank]
 
-Prints one table per task (mean (std) over the seeds each row has, Welch's p against DDPG and against the
-paper's RLAP-MOP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
+Prints one table per task (mean (std) over the seeds each row has, Welch's p against the base and against the
+paper's RLAP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
 """
 
 from __future__ import annotations
@@ -17,43 +17,63 @@ import numpy as np
 from sb3_rlap.experiments.benchmark.stats import welch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-#: Per task: its rows (each the folders whose seeds it joins) and the metric its rule is about.
+#: Per task: its rows (each the folders whose seeds it joins), the metric its rule is about and the rule's kind:
+#: "harmless" (rule 1), "helps" (rules 2-3) or "base" (phase l's TD3 and SAC).
 TASKS = {
     "cart-pole v1, paper lrs": (
         {
-            "ddpg": ["ddpg", "more/ddpg"],
+            "base": ["ddpg", "more/ddpg"],
             "paper": ["paper", "more/paper"],
             "guarded": ["accept_q_imitation_q", "more/accept_q_imitation_q"],
             "auto": ["auto"],
         },
         "ER",
+        "harmless",
     ),
     "cart-pole v1, critic lr 2.5e-5": (
         {
-            "ddpg": ["ddpg_clr", "more/ddpg_clr"],
+            "base": ["ddpg_clr", "more/ddpg_clr"],
             "paper": ["paper_clr", "more/paper_clr"],
             "guarded": ["accept_q_imitation_q_clr", "more/accept_q_imitation_q_clr"],
             "auto": ["auto_clr"],
         },
         "ER",
+        "helps",
     ),
     "Palpation-v1": (
         {
-            "ddpg": ["palpation_v1/ddpg", "palpation_v1/more/ddpg"],
+            "base": ["palpation_v1/ddpg", "palpation_v1/more/ddpg"],
             "paper": ["palpation_v1/paper", "palpation_v1/more/paper"],
             "guarded": ["palpation_v1/guarded"],
             "auto": ["palpation_v1/auto"],
         },
         "ER",
+        "helps",
     ),
     "Palpation-v2": (
         {
-            "ddpg": ["palpation_v2/ddpg"],
+            "base": ["palpation_v2/ddpg"],
             "paper": ["palpation_v2/paper"],
             "guarded": ["palpation_v2/guarded"],
             "auto": ["palpation_v2/auto"],
         },
         "SR",
+        "helps",
+    ),
+    "SAC, cart-pole v1": (
+        {
+            "base": ["sac", "more/sac"],
+            "paper": ["sac_paper", "more/sac_paper"],
+            "guarded": ["sac_guarded", "more/sac_guarded"],
+            "auto": ["sac_auto"],
+        },
+        "ER",
+        "base",
+    ),
+    "TD3, cart-pole v1": (
+        {"base": ["td3"], "paper": ["td3_paper"], "guarded": ["td3_guarded"], "auto": ["td3_auto"]},
+        "ER",
+        "base",
     ),
 }
 COLUMNS = ("ER", "SR", "failures_per_1000_steps", "critic_trust", "critic_trust_r2")
@@ -86,34 +106,36 @@ def main() -> None:
     parser.add_argument("--auto", default="auto", help="the candidate's folder name (auto_rank: phase i)")
     args = parser.parse_args()
     verdicts = []
-    for task, (rows, metric) in TASKS.items():
+    for task, (rows, metric, kind) in TASKS.items():
         folders_of = {**rows, "auto": [folder.replace("auto", args.auto, 1) for folder in rows["auto"]]}
         records = {name: seeds_of(folders) for name, folders in folders_of.items()}
         print(f"\n### {task} (tuning seeds)\n")
-        print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs DDPG | p {metric} vs paper |")
+        print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs base | p {metric} vs paper |")
         print("|---|---|" + "---|" * (len(COLUMNS) + 2))
         for name, rec in records.items():
             if not rec:
                 print(f"| {name} | 0 | " + " | ".join("—" for _ in COLUMNS) + " | — | — |")
                 continue
-            p_base = welch(column(rec, metric), column(records["ddpg"], metric))[1] if name != "ddpg" else np.nan
+            p_base = welch(column(rec, metric), column(records["base"], metric))[1] if name != "base" else np.nan
             p_paper = welch(column(rec, metric), column(records["paper"], metric))[1] if name != "paper" else np.nan
             cells = " | ".join(cell(column(rec, key)) for key in COLUMNS)
             print(f"| {name} | {len(rec)} | {cells} | {p_base:.2g} | {p_paper:.2g} |")
-        auto, ddpg, paper = records["auto"], records["ddpg"], records["paper"]
+        auto, base, paper = records["auto"], records["base"], records["paper"]
         if not auto:
             verdicts.append(f"{task}: auto not run")
             continue
-        t_base, p_base = welch(column(auto, metric), column(ddpg, metric))
+        t_base, p_base = welch(column(auto, metric), column(base, metric))
         t_paper, p_paper = welch(column(auto, metric), column(paper, metric))
-        if task.endswith("paper lrs"):
-            t_fail, p_fail = welch(column(auto, "failures_per_1000_steps"), column(ddpg, "failures_per_1000_steps"))
-            sr_gap = np.nanmean(column(auto, "SR")) - np.nanmean(column(ddpg, "SR"))
+        if kind in ("harmless", "base"):
+            t_fail, p_fail = welch(column(auto, "failures_per_1000_steps"), column(base, "failures_per_1000_steps"))
+            sr_gap = np.nanmean(column(auto, "SR")) - np.nanmean(column(base, "SR")) if kind == "harmless" else 0.0
             holds = not (t_base < 0 and p_base < 0.05) and sr_gap >= -0.05 and not (t_fail > 0 and p_fail < 0.05)
-            detail = f"ER p {p_base:.2g} (t {t_base:+.2f}), SR - DDPG's {sr_gap:+.3f}, failures p {p_fail:.2g}"
+            detail = f"ER p {p_base:.2g} (t {t_base:+.2f}), failures p {p_fail:.2g} (t {t_fail:+.2f})"
+            if kind == "harmless":
+                detail += f", SR - the base's {sr_gap:+.3f}"
         else:
             holds = t_base > 0 and p_base < 0.05 and not (t_paper < 0 and p_paper < 0.05)
-            detail = f"{metric} vs DDPG p {p_base:.2g} (t {t_base:+.2f}), vs paper p {p_paper:.2g} (t {t_paper:+.2f})"
+            detail = f"{metric} vs base p {p_base:.2g} (t {t_base:+.2f}), vs paper p {p_paper:.2g} (t {t_paper:+.2f})"
         verdicts.append(f"{task}: {'holds' if holds else 'FAILS'} ({detail}; {len(auto)} seeds)")
     print("\n" + "\n".join(f"- {line}" for line in verdicts))
 

@@ -117,6 +117,17 @@ if [ "$phase" = k ]; then
   bench more/sac_paper --algos rlap_mop_sac --set planning=paper $more
   bench more/sac_guarded --algos rlap_mop_sac --set planning=guarded $more
 fi
+# auto on the rank estimate at 0.8 with the guards in force until the first estimate (CHOICE.md, phase l): every task
+# of the study on the tuning seeds, SAC first (100-119; TD3 100-109), the beside rows those of phases g-k.
+start="$rank --set trust_unestimated=true"
+if [ "$phase" = l ]; then
+  bench sac_auto_start_guarded --algos rlap_mop_sac $start $all
+  mop auto_start_guarded_clr --critic-lr 2.5e-5 $start $all
+  palp v2 auto_start_guarded --algos rlap_mop --set planner_backend=torch $start $all
+  palp v1 auto_start_guarded --algos rlap_mop --set planner_backend=torch $start $all
+  mop auto_start_guarded $start $all
+  bench td3_auto_start_guarded --algos rlap_mop_td3 $start
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
