@@ -8,7 +8,8 @@
 #   bash benchmarks/v1/confirm/run.sh [guarded|auto_rank|auto_rank_sac_0.5]    (auto_rank: planning="auto" on the
 #   rank estimate at 0.8, the candidate of the study's phase i, in benchmarks/v1/confirm/auto_rank/;
 #   auto_rank_sac_0.5: the same with SAC's threshold 0.5, phase k's candidate, which trains DDPG and TD3 bitwise as
-#   auto_rank does: only its SAC runs, in benchmarks/v1/confirm/auto_rank_sac_0.5/)
+#   auto_rank does: only its SAC runs, in benchmarks/v1/confirm/auto_rank_sac_0.5/; auto_start_guarded: auto_rank
+#   with the guards in force until the first estimate, phase l's candidate, every task)
 set -euo pipefail
 case ${1:-guarded} in
   guarded) mode="--set planning=guarded" out=${CONFIRM_OUT:-benchmarks/v1/confirm} ;;
@@ -16,7 +17,10 @@ case ${1:-guarded} in
     out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank} ;;
   auto_rank_sac_0.5) mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.5"
     out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank_sac_0.5} ;;
-  *) echo "unknown mode ${1}: guarded, auto_rank or auto_rank_sac_0.5" >&2; exit 2 ;;
+  auto_start_guarded)
+    mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.8 --set trust_unestimated=true"
+    out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_start_guarded} ;;
+  *) echo "unknown mode ${1}: guarded, auto_rank, auto_rank_sac_0.5 or auto_start_guarded" >&2; exit 2 ;;
 esac
 # STALE=--accept-stale reuses the runs finished before later commits that keep `guarded` bitwise (fingerprints).
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 ${STALE:-} "$@"; }
