@@ -1,7 +1,7 @@
 """The rules of phases h, i and l (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base (DDPG, TD3
 or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
 
-    python benchmarks/v1/study/auto_rule.py [--auto auto_rank]
+    python benchmarks/v1/study/auto_rule.py [--auto auto_rank] [--sac-auto FOLDER]
 
 Prints one table per task (mean (std) over the seeds each row has, Welch's p against the base and against the
 paper's RLAP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
@@ -104,10 +104,14 @@ def cell(values: np.ndarray) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--auto", default="auto", help="the candidate's folder name (auto_rank: phase i)")
+    parser.add_argument("--sac-auto", help="the candidate's SAC folder, where it is not sac_{--auto}")
     args = parser.parse_args()
     verdicts = []
     for task, (rows, metric, kind) in TASKS.items():
-        folders_of = {**rows, "auto": [folder.replace("auto", args.auto, 1) for folder in rows["auto"]]}
+        auto = [folder.replace("auto", args.auto, 1) for folder in rows["auto"]]
+        if task.startswith("SAC") and args.sac_auto:
+            auto = [args.sac_auto]
+        folders_of = {**rows, "auto": auto}
         records = {name: seeds_of(folders) for name, folders in folders_of.items()}
         print(f"\n### {task} (tuning seeds)\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs base | p {metric} vs paper |")

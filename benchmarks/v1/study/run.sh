@@ -128,6 +128,13 @@ if [ "$phase" = l ]; then
   mop auto_start_guarded $start $all
   bench td3_auto_start_guarded --algos rlap_mop_td3 $start
 fi
+# Phase l's candidate with SAC's threshold 0.5 (CHOICE.md, phase m): its SAC row on the tuning seeds 100-119; its
+# DDPG and TD3 rows are phase l's (the SAC threshold leaves them bitwise as they are), resumed after it.
+if [ "$phase" = m ]; then
+  bench sac_auto_start_guarded_0.5 --algos rlap_mop_sac --set planning=auto --set trust_estimate=rank \
+    --set trust_threshold=0.5 --set trust_unestimated=true $all
+  bash "$0" l
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
