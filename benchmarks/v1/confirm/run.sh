@@ -9,7 +9,8 @@
 #   rank estimate at 0.8, the candidate of the study's phase i, in benchmarks/v1/confirm/auto_rank/;
 #   auto_rank_sac_0.5: the same with SAC's threshold 0.5, phase k's candidate, which trains DDPG and TD3 bitwise as
 #   auto_rank does: only its SAC runs, in benchmarks/v1/confirm/auto_rank_sac_0.5/; auto_start_guarded: auto_rank
-#   with the guards in force until the first estimate, phase l's candidate, every task)
+#   with the guards in force until the first estimate and SAC's threshold 0.5, phase m's candidate, every task,
+#   TD3 and SAC in two folders)
 set -euo pipefail
 case ${1:-guarded} in
   guarded) mode="--set planning=guarded" out=${CONFIRM_OUT:-benchmarks/v1/confirm} ;;
@@ -19,9 +20,11 @@ case ${1:-guarded} in
     out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_rank_sac_0.5} ;;
   auto_start_guarded)
     mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.8 --set trust_unestimated=true"
+    sac_mode="--set planning=auto --set trust_estimate=rank --set trust_threshold=0.5 --set trust_unestimated=true"
     out=${CONFIRM_OUT:-benchmarks/v1/confirm/auto_start_guarded} ;;
   *) echo "unknown mode ${1}: guarded, auto_rank, auto_rank_sac_0.5 or auto_start_guarded" >&2; exit 2 ;;
 esac
+sac_mode=${sac_mode:-$mode}
 # STALE=--accept-stale reuses the runs finished before later commits that keep `guarded` bitwise (fingerprints).
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --audit-freq 1000 ${STALE:-} "$@"; }
 v1=sb3_rlap/MOCartPole-v1
@@ -37,8 +40,12 @@ bench --env sb3_rlap/Palpation-v1 --seeds "${PALP_SEEDS:-20}" --algos rlap_mop -
 # Palpation-v2 (issue 20's calibrated task; DDPG and the paper's RLAP-MOP are benchmarks/v2/palpation).
 bench --env sb3_rlap/Palpation-v2 --seeds 20 --algos rlap_mop --set planner_backend=torch $mode \
   --eval-freq 1000 --out $out/palpation_v2
-bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac $mode --eval-freq 600 \
-  --out $out/cartpole_td3_sac
+if [ "$sac_mode" = "$mode" ]; then
+  bench --env $v1 --seeds 10 --algos rlap_mop_td3 rlap_mop_sac $mode --eval-freq 600 --out $out/cartpole_td3_sac
+else  # SAC's own arguments: one folder per base
+  bench --env $v1 --seeds 10 --algos rlap_mop_td3 $mode --eval-freq 600 --out $out/cartpole_td3
+  bench --env $v1 --seeds 10 --algos rlap_mop_sac $sac_mode --eval-freq 600 --out $out/cartpole_sac
+fi
 # InvertedPendulum-v5 with the wrapper (DDPG and the paper's RLAP-MOP: benchmarks/v1/inverted_pendulum).
 bench --env InvertedPendulum-v5 --seeds 30 --algos rlap_mop --hyperparams benchmarks/own_env/inverted_pendulum.yml \
   $mode --eval-freq 2500 --eval-episodes 10 --out $out/inverted_pendulum

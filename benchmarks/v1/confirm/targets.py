@@ -20,7 +20,8 @@ from sb3_rlap.experiments.benchmark.stats import welch
 
 V1 = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: Per task: the committed folder (below benchmarks/v1/) of the base and the paper's RLAP-MOP, the base, the RLAP
-#: algorithm, the mode's folder below confirm/{mode}/, and the target's kind.
+#: algorithm, the mode's folder below confirm/{mode}/ (the first of "a|b" that holds the algorithm's runs), and the
+#: target's kind.
 TASKS = {
     "cart-pole v1, paper lrs": ("cartpole_paper", "ddpg", "rlap_mop", "cartpole_paper", "harmless"),
     "cart-pole v1, critic lr 2.5e-5": (
@@ -28,8 +29,8 @@ TASKS = {
     ),
     "Palpation-v1": ("palpation", "ddpg", "rlap_mop", "palpation", "helps ER"),
     "Palpation-v2": ("../v2/palpation", "ddpg", "rlap_mop", "palpation_v2", "helps SR"),
-    "TD3, cart-pole v1": ("cartpole_td3_sac", "td3", "rlap_mop_td3", "cartpole_td3_sac", "base"),
-    "SAC, cart-pole v1": ("cartpole_td3_sac", "sac", "rlap_mop_sac", "cartpole_td3_sac", "base"),
+    "TD3, cart-pole v1": ("cartpole_td3_sac", "td3", "rlap_mop_td3", "cartpole_td3_sac|cartpole_td3", "base"),
+    "SAC, cart-pole v1": ("cartpole_td3_sac", "sac", "rlap_mop_sac", "cartpole_td3_sac|cartpole_sac", "base"),
     "InvertedPendulum-v5": ("inverted_pendulum", "ddpg", "rlap_mop", "inverted_pendulum", "ER only"),
 }  # fmt: skip
 COLUMNS = ("ER", "SR", "failures_per_1000_steps", "planned_fraction")
@@ -44,6 +45,15 @@ def per_seed(folder: str, algo: str) -> dict[str, dict]:
     with open(path) as file:
         entry = json.load(file)["algorithms"].get(algo)
     return entry["per_seed"] if entry else {}
+
+
+def mode_runs(mode: str, folders: str, algo: str) -> dict[str, dict]:
+    """The runs of ``algo`` under confirm/``mode``/ in the first of ``folders`` (``"a|b"``) that holds them."""
+    for folder in folders.split("|"):
+        records = per_seed(os.path.join(V1, "confirm", mode, folder), algo)
+        if records:
+            return records
+    return {}
 
 
 def column(records: dict[str, dict], key: str) -> np.ndarray:
@@ -91,11 +101,11 @@ def main() -> None:
         rows = {
             "base": per_seed(os.path.join(V1, folder), base),
             "paper": per_seed(os.path.join(V1, folder), algo),
-            args.mode: per_seed(os.path.join(V1, "confirm", args.mode, mode_folder), algo),
+            args.mode: mode_runs(args.mode, mode_folder, algo),
         }
         reused = not rows[args.mode] and args.reuse is not None
         if reused:
-            rows[args.mode] = per_seed(os.path.join(V1, "confirm", args.reuse, mode_folder), algo)
+            rows[args.mode] = mode_runs(args.reuse, mode_folder, algo)
         print(f"\n### {task} (report seeds{f'; the {args.mode} row is {args.reuse}' if reused else ''})\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + " |")
         print("|---|---|" + "---|" * len(COLUMNS))
