@@ -2,11 +2,14 @@
 committed runs of DDPG (or the base) and the paper's RLAP-MOP on the same seeds and settings.
 
     python benchmarks/v1/confirm/targets.py [--mode auto_rank] [--reuse auto_rank]
+    python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
 
 ``--reuse`` names a confirmed mode whose runs stand for this mode's on the tasks it did not run (a mode that trains
 those tasks bitwise as that one does, benchmarks/fingerprints.py). Prints per task the rows (mean (std)), Welch's p
 of the mode against the base and the paper's RLAP-MOP, and whether the target holds (Welch at 5 %); a task whose
-runs are missing is reported as not run.
+runs are missing is reported as not run. ``--fresh DIR`` reads every row from another set of seeds: the base and
+the paper's RLAP-MOP from ``DIR/<task folder>``, the mode from ``DIR/<mode>/<task folder>`` (the task folders of
+``confirm/<mode>/``).
 """
 
 from __future__ import annotations
@@ -47,10 +50,10 @@ def per_seed(folder: str, algo: str) -> dict[str, dict]:
     return entry["per_seed"] if entry else {}
 
 
-def mode_runs(mode: str, folders: str, algo: str) -> dict[str, dict]:
-    """The runs of ``algo`` under confirm/``mode``/ in the first of ``folders`` (``"a|b"``) that holds them."""
+def first_runs(root: str, folders: str, algo: str) -> dict[str, dict]:
+    """The runs of ``algo`` under ``root`` in the first of ``folders`` (``"a|b"``) that holds them."""
     for folder in folders.split("|"):
-        records = per_seed(os.path.join(V1, "confirm", mode, folder), algo)
+        records = per_seed(os.path.join(root, folder), algo)
         if records:
             return records
     return {}
@@ -95,18 +98,25 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mode", default="auto_rank", help="the folder under benchmarks/v1/confirm/")
     parser.add_argument("--reuse", help="the folder under benchmarks/v1/confirm/ of the tasks --mode did not run")
+    parser.add_argument("--fresh", help="a folder of runs on other seeds: every row from it (see above)")
     args = parser.parse_args()
+    confirm = os.path.join(V1, "confirm") if args.fresh is None else args.fresh
     lines = []
     for task, (folder, base, algo, mode_folder, kind) in TASKS.items():
+        if args.fresh is None:
+            base_runs, paper_runs = per_seed(os.path.join(V1, folder), base), per_seed(os.path.join(V1, folder), algo)
+        else:
+            base_runs, paper_runs = first_runs(args.fresh, mode_folder, base), first_runs(args.fresh, mode_folder, algo)
         rows = {
-            "base": per_seed(os.path.join(V1, folder), base),
-            "paper": per_seed(os.path.join(V1, folder), algo),
-            args.mode: mode_runs(args.mode, mode_folder, algo),
+            "base": base_runs,
+            "paper": paper_runs,
+            args.mode: first_runs(os.path.join(confirm, args.mode), mode_folder, algo),
         }
         reused = not rows[args.mode] and args.reuse is not None
         if reused:
-            rows[args.mode] = mode_runs(args.reuse, mode_folder, algo)
-        print(f"\n### {task} (report seeds{f'; the {args.mode} row is {args.reuse}' if reused else ''})\n")
+            rows[args.mode] = first_runs(os.path.join(confirm, args.reuse), mode_folder, algo)
+        seeds = "report seeds" if args.fresh is None else f"seeds of {args.fresh}"
+        print(f"\n### {task} ({seeds}{f'; the {args.mode} row is {args.reuse}' if reused else ''})\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + " |")
         print("|---|---|" + "---|" * len(COLUMNS))
         for name, records in rows.items():

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Phase n's confirmation (benchmarks/v1/study/CHOICE.md) on fresh seeds, 300-329, that no algorithm ran before: the
+# baselines (DDPG or the base, and the paper's RLAP-MOP, as benchmarks/v1/run.sh runs them) in
+# benchmarks/v1/fresh/<task>/, the candidate (as benchmarks/v1/confirm/run.sh runs a mode) in
+# benchmarks/v1/fresh/phase_n/<task>/; judged by
+#   python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
+# Resumable: finished runs are kept. The candidate: `auto` on `rank`, 0.8 without the guards before the first
+# estimate on DDPG and TD3, 0.5 with them on SAC.
+#   bash benchmarks/v1/fresh/run.sh
+set -euo pipefail
+out=${FRESH_OUT:-benchmarks/v1/fresh}
+seeds() { seq -s ' ' 300 $((299 + $1)); }
+bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan "$@"; }
+paper="--set planning=paper"
+auto="--set planning=auto --set trust_estimate=rank --audit-freq 1000"
+ddpg_auto="$auto --set trust_threshold=0.8 --set trust_unestimated=false"
+sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
+torch="--set planner_backend=torch"
+v1=sb3_rlap/MOCartPole-v1
+pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
+for who in base phase_n; do
+  if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/phase_n; fi
+  bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/cartpole_paper
+  bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 --out $dir/palpation
+  bench --env sb3_rlap/Palpation-v2 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 --out $dir/palpation_v2
+  if [ $who = base ]; then
+    bench --env $v1 --seeds $(seeds 10) --algos td3 rlap_mop_td3 $paper --eval-freq 600 --out $dir/cartpole_td3
+    bench --env $v1 --seeds $(seeds 10) --algos sac rlap_mop_sac $paper --eval-freq 600 --out $dir/cartpole_sac
+  else
+    bench --env $v1 --seeds $(seeds 10) --algos rlap_mop_td3 $ddpg_auto --eval-freq 600 --out $dir/cartpole_td3
+    bench --env $v1 --seeds $(seeds 10) --algos rlap_mop_sac $sac_auto --eval-freq 600 --out $dir/cartpole_sac
+  fi
+  bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/inverted_pendulum
+  bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --critic-lr 2.5e-5 \
+    --out $dir/cartpole_critic_lr_2.5e-5
+done
