@@ -6,7 +6,7 @@
 #   python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
 # Resumable: finished runs are kept. The candidate: `auto` on `rank`, 0.8 without the guards before the first
 # estimate on DDPG and TD3, 0.5 with them on SAC.
-#   bash benchmarks/v1/fresh/run.sh
+#   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks)
 set -euo pipefail
 out=${FRESH_OUT:-benchmarks/v1/fresh}
 seeds() { seq -s ' ' 300 $((299 + $1)); }
@@ -18,19 +18,28 @@ sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
 torch="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
-for who in base phase_n; do
-  if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/phase_n; fi
-  bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/cartpole_paper
-  bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 --out $dir/palpation
-  bench --env sb3_rlap/Palpation-v2 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 --out $dir/palpation_v2
-  if [ $who = base ]; then
-    bench --env $v1 --seeds $(seeds 10) --algos td3 rlap_mop_td3 $paper --eval-freq 600 --out $dir/cartpole_td3
-    bench --env $v1 --seeds $(seeds 10) --algos sac rlap_mop_sac $paper --eval-freq 600 --out $dir/cartpole_sac
-  else
-    bench --env $v1 --seeds $(seeds 10) --algos rlap_mop_td3 $ddpg_auto --eval-freq 600 --out $dir/cartpole_td3
-    bench --env $v1 --seeds $(seeds 10) --algos rlap_mop_sac $sac_auto --eval-freq 600 --out $dir/cartpole_sac
-  fi
-  bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/inverted_pendulum
-  bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --critic-lr 2.5e-5 \
-    --out $dir/cartpole_critic_lr_2.5e-5
+# One task at a time, baselines then candidate, the riskiest first (the task phase m failed, then SAC's), so that
+# every finished task is a whole verdict.
+task() {  # task NAME: both sides of one task
+  local t=$1 who mode algos dir
+  for who in base phase_n; do
+    if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/phase_n; fi
+    case $t in
+      cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
+        --critic-lr 2.5e-5 --out $dir/$t ;;
+      cartpole_sac) if [ $who = base ]; then algos="sac rlap_mop_sac" mode=$paper; else algos=rlap_mop_sac mode=$sac_auto; fi
+        bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
+      cartpole_td3) if [ $who = base ]; then algos="td3 rlap_mop_td3"; else algos=rlap_mop_td3; fi
+        bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
+      cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/$t ;;
+      palpation) bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
+        --out $dir/$t ;;
+      palpation_v2) bench --env sb3_rlap/Palpation-v2 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
+        --out $dir/$t ;;
+      inverted_pendulum) bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/$t ;;
+    esac
+  done
+}
+for t in ${TASKS:-cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum}; do
+  task $t
 done
