@@ -6,7 +6,7 @@
 #   python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
 # Resumable: finished runs are kept. The candidate: `auto` on `rank`, 0.8 without the guards before the first
 # estimate on DDPG and TD3, 0.5 with them on SAC.
-#   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks)
+#   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none)
 set -euo pipefail
 out=${FRESH_OUT:-benchmarks/v1/fresh}
 seeds() { seq -s ' ' 300 $((299 + $1)); }
@@ -40,6 +40,15 @@ task() {  # task NAME: both sides of one task
     esac
   done
 }
-for t in ${TASKS:-cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum}; do
+for t in ${TASKS-cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum}; do
   task $t
+done
+# The guarded mode on the same seeds where a target failed, in benchmarks/v1/fresh/guarded/ (a diagnosis: whether
+# the guards or their switching failed; no choice is made from it):  TASKS= GUARDED=cartpole_paper bash ...
+for t in ${GUARDED-}; do
+  case $t in
+    cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos rlap_mop $torch --set planning=guarded --audit-freq 1000 \
+      --eval-freq 600 --out $out/guarded/$t ;;
+    *) echo "no guarded run defined for $t" >&2; exit 2 ;;
+  esac
 done
