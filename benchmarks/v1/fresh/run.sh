@@ -43,12 +43,18 @@ task() {  # task NAME: both sides of one task
 for t in ${TASKS-cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum}; do
   task $t
 done
-# The guarded mode on the same seeds where a target failed, in benchmarks/v1/fresh/guarded/ (a diagnosis: whether
-# the guards or their switching failed; no choice is made from it):  TASKS= GUARDED=cartpole_paper bash ...
-for t in ${GUARDED-}; do
-  case $t in
-    cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos rlap_mop $torch --set planning=guarded --audit-freq 1000 \
-      --eval-freq 600 --out $out/guarded/$t ;;
-    *) echo "no guarded run defined for $t" >&2; exit 2 ;;
+# Other settings on the same seeds where a target failed, in benchmarks/v1/fresh/<setting>/<task> (a diagnosis: what
+# carries the failure; no choice is made from it):  TASKS= DIAGNOSE="guarded/cartpole_paper" bash ...
+#   guarded: planning="guarded"; imitation_off: the paper's mode without the imitation term (msd_coef=0)
+for d in ${DIAGNOSE-}; do
+  case ${d%%/*} in
+    guarded) setting="--set planning=guarded" ;;
+    imitation_off) setting="--set planning=paper --set msd_coef=0" ;;
+    *) echo "no diagnosis setting ${d%%/*}" >&2; exit 2 ;;
+  esac
+  case ${d#*/} in
+    cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos rlap_mop $torch $setting --audit-freq 1000 \
+      --eval-freq 600 --out $out/$d ;;
+    *) echo "no diagnosis run defined for ${d#*/}" >&2; exit 2 ;;
   esac
 done
