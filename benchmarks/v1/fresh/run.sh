@@ -37,6 +37,7 @@ task() {  # task NAME: both sides of one task
       palpation_v2) bench --env sb3_rlap/Palpation-v2 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
         --out $dir/$t ;;
       inverted_pendulum) bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/$t ;;
+      *) echo "no task $t" >&2; exit 2 ;;
     esac
   done
 }
