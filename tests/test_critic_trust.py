@@ -98,6 +98,16 @@ def test_auto_guards_only_while_the_critic_is_trusted() -> None:
     assert guarded.guards().plan_acceptance == "q"  # whatever the trust
 
 
+def test_auto_with_imitation_filter_off_imitates_only_while_the_critic_is_not_trusted() -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", imitation_filter="off"))
+    model.learn(200)
+    assert len(model.planned_pairs) > 0
+    model.critic_trust.estimates["r2"] = 0.4  # not trusted: the paper's imitation
+    assert model._planned_batch() is not None
+    model.critic_trust.estimates["r2"] = 0.6  # trusted: the guards, and no imitation
+    assert model.guards().plan_acceptance == "q" and model._planned_batch() is None
+
+
 def test_trust_unestimated_keeps_the_guards_until_the_first_estimate() -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_unestimated=True))
     assert np.isnan(model.critic_trust.value) and model.guards().plan_acceptance == "q"

@@ -109,10 +109,23 @@ def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
     assert th.isclose(unfiltered, model.current_msd_coef * th.tensor(0.25))
 
 
+def test_imitation_filter_off_trains_as_the_paper_without_imitation() -> None:
+    # "off" skips the MSD term and nothing else: the same run as msd_coef=0, plans still executed and stored.
+    off, _ = trained(imitation_filter="off")
+    zero, _ = trained(msd_coef=0.0)
+    paper, _ = trained()
+    assert len(off.planned_pairs) > 0 and off.current_msd_coef > 0
+    assert off._planned_batch() is None and paper._planned_batch() is not None
+    actor = lambda model: th.cat([p.flatten() for p in model.actor.parameters()])  # noqa: E731
+    assert th.equal(actor(off), actor(zero))
+    assert not th.equal(actor(off), actor(paper))
+
+
 def test_actions_are_judged_by_the_value_the_actor_maximises() -> None:
     # TD3's actor maximises its first critic, SAC's the minimum over both: the planner, the guards, the imitation
     # filter and the critic's trust all judge by that one value.
-    obs, actions = th.randn(5, 4), th.rand(5, 1) * 2 - 1
+    generator = th.Generator().manual_seed(0)  # enough states that the two critics disagree on the minimum
+    obs, actions = th.randn(64, 4, generator=generator), th.rand(64, 1, generator=generator) * 2 - 1
     td3 = RLAP_MOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs())
     assert th.equal(td3._critic_value(obs, actions), td3.critic.q1_forward(obs, actions).squeeze(-1))
     assert not th.equal(td3._critic_value(obs, actions), th.cat(td3.critic(obs, actions), dim=1).min(dim=1).values)

@@ -41,10 +41,12 @@ class Imitation(OffPolicyAlgorithm):
             self._msd_episodes_seen = self._episode_num
 
     def _planned_batch(self) -> tuple[th.Tensor, th.Tensor] | None:
-        """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none or
-        ``lambda`` is 0 or the planner audit has shut the gate (no imitation)."""
+        """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none, ``lambda`` is
+        0, the planner audit has shut the gate or the imitation filter in force is ``"off"`` (no imitation)."""
         assert self.planned_pairs is not None
         if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0 or self.imitation_gated_off:
+            return None
+        if self.guards().imitation_filter == "off":
             return None
         obs, actions = self.planned_pairs.pairs()
         if self._vec_normalize_env is not None:

@@ -1,7 +1,10 @@
-"""The rules of phases h, i and l (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base (DDPG, TD3
-or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
+"""The rules of phases h, i, l, m and o (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base (DDPG,
+TD3 or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
 
-    python benchmarks/v1/study/auto_rule.py [--auto auto_rank] [--sac-auto FOLDER]
+    python benchmarks/v1/study/auto_rule.py [--auto auto_rank] [--sac-auto FOLDER] [--fill palpation_v2/auto_rank]
+
+``--fill`` names folders whose runs stand for the candidate's of the same task (the same parent folder) on the seeds
+the candidate did not run: those of an earlier candidate that trains them bitwise as this one does.
 
 Prints one table per task (mean (std) over the seeds each row has, Welch's p against the base and against the
 paper's RLAP) and, per rule, whether it holds. A task whose ``auto`` folder is missing is reported as not run.
@@ -105,12 +108,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--auto", default="auto", help="the candidate's folder name (auto_rank: phase i)")
     parser.add_argument("--sac-auto", help="the candidate's SAC folder, where it is not sac_{--auto}")
+    parser.add_argument("--fill", nargs="*", default=[], help="folders standing for the candidate's missing seeds")
     args = parser.parse_args()
     verdicts = []
     for task, (rows, metric, kind) in TASKS.items():
         auto = [folder.replace("auto", args.auto, 1) for folder in rows["auto"]]
         if task.startswith("SAC") and args.sac_auto:
             auto = [args.sac_auto]
+        # The candidate's own runs come last and replace a filled seed's.
+        auto = [fill for fill in args.fill if os.path.dirname(fill) == os.path.dirname(auto[0])] + auto
         folders_of = {**rows, "auto": auto}
         records = {name: seeds_of(folders) for name, folders in folders_of.items()}
         print(f"\n### {task} (tuning seeds)\n")

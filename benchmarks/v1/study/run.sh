@@ -135,6 +135,19 @@ if [ "$phase" = m ]; then
     --set trust_threshold=0.5 --set trust_unestimated=true $all
   bash "$0" l
 fi
+# Phase n's auto (rank: 0.8 on DDPG and TD3, 0.5 with the guards before the first estimate on SAC) with no imitation
+# while the critic is trusted (imitation_filter=off; CHOICE.md, phase o), the riskiest task first. On Palpation-v2 only
+# the seed whose phase i run trusted its critic (118) and a control (103): the others train as phase i's, bitwise.
+off="--set imitation_filter=off"
+if [ "$phase" = o ]; then
+  mop auto_imitation_off $rank $off $all
+  bench sac_auto_imitation_off --algos rlap_mop_sac --set planning=auto --set trust_estimate=rank \
+    --set trust_threshold=0.5 --set trust_unestimated=true $off $all
+  bench td3_auto_imitation_off --algos rlap_mop_td3 $rank $off
+  mop auto_imitation_off_clr --critic-lr 2.5e-5 $rank $off $all
+  palp v1 auto_imitation_off --algos rlap_mop --set planner_backend=torch $rank $off $all
+  palp v2 auto_imitation_off --algos rlap_mop --set planner_backend=torch $rank $off --seeds 103 118
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
