@@ -99,7 +99,7 @@ def test_auto_guards_only_while_the_critic_is_trusted() -> None:
 
 
 def test_auto_with_imitation_filter_off_imitates_only_while_the_critic_is_not_trusted() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", imitation_filter="off"))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", imitation_filter="all"))
     model.learn(200)
     assert len(model.planned_pairs) > 0
     model.critic_trust.estimates["r2"] = 0.4  # not trusted: the paper's imitation

@@ -110,8 +110,8 @@ def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
 
 
 def test_imitation_filter_off_trains_as_the_paper_without_imitation() -> None:
-    # "off" skips the MSD term and nothing else: the same run as msd_coef=0, plans still executed and stored.
-    off, _ = trained(imitation_filter="off")
+    # "all" skips the MSD term and nothing else: the same run as msd_coef=0, plans still executed and stored.
+    off, _ = trained(imitation_filter="all")
     zero, _ = trained(msd_coef=0.0)
     paper, _ = trained()
     assert len(off.planned_pairs) > 0 and off.current_msd_coef > 0

@@ -39,7 +39,7 @@ PLANNING_PRESETS: dict[str, dict[str, Any]] = {
 @dataclass(frozen=True)
 class Guards:
     """The guards in force at one step: a trust region (``inf``: none), the acceptance test, the imitation filter
-    (``"off"``: no imitation)."""
+    (``"all"``: every pair left out, no imitation)."""
 
     trust_region: float
     plan_acceptance: str
@@ -72,8 +72,8 @@ def resolve_guards(planning: str, **guards: Any) -> dict[str, Any]:
         )
     if resolved["plan_acceptance"] not in ("always", "q"):
         raise ValueError(f"plan_acceptance must be 'always' or 'q', got {resolved['plan_acceptance']!r}")
-    if resolved["imitation_filter"] not in ("none", "q", "off"):
-        raise ValueError(f"imitation_filter must be 'none', 'q' or 'off', got {resolved['imitation_filter']!r}")
+    if resolved["imitation_filter"] not in ("none", "q", "all"):
+        raise ValueError(f"imitation_filter must be 'none', 'q' or 'all', got {resolved['imitation_filter']!r}")
     return resolved
 
 

@@ -42,11 +42,11 @@ class Imitation(OffPolicyAlgorithm):
 
     def _planned_batch(self) -> tuple[th.Tensor, th.Tensor] | None:
         """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none, ``lambda`` is
-        0, the planner audit has shut the gate or the imitation filter in force is ``"off"`` (no imitation)."""
+        0, the planner audit has shut the gate or the imitation filter in force is ``"all"`` (no imitation)."""
         assert self.planned_pairs is not None
         if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0 or self.imitation_gated_off:
             return None
-        if self.guards().imitation_filter == "off":
+        if self.guards().imitation_filter == "all":
             return None
         obs, actions = self.planned_pairs.pairs()
         if self._vec_normalize_env is not None:

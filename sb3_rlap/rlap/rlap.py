@@ -160,9 +160,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param acceptance_margin: the margin of ``plan_acceptance="q"``
     :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
         Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
-        the current critic rates no higher than the actor's own action at that state; ``"off"`` imitates none
-        (the executed plans teach the actor through the critic alone; under ``planning="auto"``: while the
-        critic is trusted)
+        the current critic rates no higher than the actor's own action at that state; ``"all"`` leaves every
+        pair out (the executed plans teach the actor through the critic alone; under ``planning="auto"``: while
+        the critic is trusted)
     :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust (its
         ``Q(s, a)`` against the realised discounted return over the replay buffer's newest transitions of completed
         episodes, ``trust_estimate``; ``rlap/critic_trust``, :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`) is

@@ -136,9 +136,9 @@ if [ "$phase" = m ]; then
   bash "$0" l
 fi
 # Phase n's auto (rank: 0.8 on DDPG and TD3, 0.5 with the guards before the first estimate on SAC) with no imitation
-# while the critic is trusted (imitation_filter=off; CHOICE.md, phase o), the riskiest task first. On Palpation-v2 only
+# while the critic is trusted (imitation_filter=all; CHOICE.md, phase o), the riskiest task first. On Palpation-v2 only
 # the seed whose phase i run trusted its critic (118) and a control (103): the others train as phase i's, bitwise.
-off="--set imitation_filter=off"
+off="--set imitation_filter=all"
 if [ "$phase" = o ]; then
   mop auto_imitation_off $rank $off $all
   bench sac_auto_imitation_off --algos rlap_mop_sac --set planning=auto --set trust_estimate=rank \
