@@ -125,6 +125,9 @@ def main() -> None:
         if not rows["base"] or len(mode) < len(rows["base"]):
             lines.append(f"{task}: not run ({len(mode)} of {len(rows['base'])} seeds)")
             continue
+        if kind.startswith("helps") and len(rows["paper"]) < len(rows["base"]):
+            lines.append(f"{task}: not judged (the paper's row has {len(rows['paper'])} of {len(rows['base'])} seeds)")
+            continue
         holds, detail = verdict(kind, mode, rows["base"], rows["paper"])
         lines.append(f"{task}: {'holds' if holds else 'FAILS'} ({detail}; {len(mode)} seeds)")
     print("\n" + "\n".join(f"- {line}" for line in lines))

@@ -1,35 +1,47 @@
 #!/usr/bin/env bash
-# Phase n's confirmation (benchmarks/v1/study/CHOICE.md) on fresh seeds, 300-329, that no algorithm ran before: the
-# baselines (DDPG or the base, and the paper's RLAP-MOP, as benchmarks/v1/run.sh runs them) in
-# benchmarks/v1/fresh/<task>/, the candidate (as benchmarks/v1/confirm/run.sh runs a mode) in
-# benchmarks/v1/fresh/phase_n/<task>/; judged by
-#   python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
-# Resumable: finished runs are kept. The candidate: `auto` on `rank`, 0.8 without the guards before the first
-# estimate on DDPG and TD3, 0.5 with them on SAC.
+# A candidate's confirmation (benchmarks/v1/study/CHOICE.md) on fresh seeds that no algorithm ran before: the
+# baselines (DDPG or the base, and the paper's RLAP-MOP, as benchmarks/v1/run.sh runs them) in <out>/<task>/, the
+# candidate (as benchmarks/v1/confirm/run.sh runs a mode) in <out>/<candidate>/<task>/; judged by
+#   python benchmarks/v1/confirm/targets.py --fresh <out> --mode <candidate>
+# Resumable: finished runs are kept. The candidates (CANDIDATE=, phase_n unless named):
+#   phase_n: seeds 300-, out benchmarks/v1/fresh: `auto` on `rank`, 0.8 without the guards before the first
+#            estimate on DDPG and TD3, 0.5 with them on SAC;
+#   phase_o: seeds 400-, out benchmarks/v1/fresh_400: phase_n's with no imitation while the critic is trusted
+#            (imitation_filter=all). The paper's rows that no target needs (cart-pole at the paper's lrs, TD3, SAC,
+#            InvertedPendulum) run last, for the record.
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none)
 set -euo pipefail
-out=${FRESH_OUT:-benchmarks/v1/fresh}
-seeds() { seq -s ' ' 300 $((299 + $1)); }
+candidate=${CANDIDATE:-phase_n}
+case $candidate in
+  phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} own="" paper_later=""
+    order="cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum" ;;
+  phase_o) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} own="--set imitation_filter=all"
+    paper_later="cartpole_paper cartpole_sac cartpole_td3 inverted_pendulum"
+    order="cartpole_paper cartpole_sac cartpole_td3 cartpole_critic_lr_2.5e-5 palpation inverted_pendulum palpation_v2" ;;
+  *) echo "no candidate $candidate (phase_n, phase_o)" >&2; exit 2 ;;
+esac
+seeds() { seq -s ' ' $first $((first - 1 + $1)); }
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan "$@"; }
 paper="--set planning=paper"
 auto="--set planning=auto --set trust_estimate=rank --audit-freq 1000"
-ddpg_auto="$auto --set trust_threshold=0.8 --set trust_unestimated=false"
-sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
+ddpg_auto="$auto --set trust_threshold=0.8 --set trust_unestimated=false $own"
+sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true $own"
 torch="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
-# One task at a time, baselines then candidate, the riskiest first (the task phase m failed, then SAC's), so that
-# every finished task is a whole verdict.
-task() {  # task NAME: both sides of one task
-  local t=$1 who mode algos dir
-  for who in base phase_n; do
-    if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/phase_n; fi
+# One task at a time, baselines then candidate, the riskiest first, so that every finished task is a whole verdict.
+task() {  # task NAME [SIDES]: both sides of one task (or those named: base, candidate); the base without the paper's
+  # RLAP where PAPER=no
+  local t=$1 who mode algos dir rlap=rlap_mop
+  [ "${PAPER:-yes}" = no ] && rlap=""
+  for who in ${2:-base candidate}; do
+    if [ $who = base ]; then mode=$paper algos="ddpg $rlap" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
       cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
         --critic-lr 2.5e-5 --out $dir/$t ;;
-      cartpole_sac) if [ $who = base ]; then algos="sac rlap_mop_sac" mode=$paper; else algos=rlap_mop_sac mode=$sac_auto; fi
+      cartpole_sac) if [ $who = base ]; then algos="sac ${rlap:+rlap_mop_sac}"; else algos=rlap_mop_sac mode=$sac_auto; fi
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
-      cartpole_td3) if [ $who = base ]; then algos="td3 rlap_mop_td3"; else algos=rlap_mop_td3; fi
+      cartpole_td3) if [ $who = base ]; then algos="td3 ${rlap:+rlap_mop_td3}"; else algos=rlap_mop_td3; fi
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
       cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/$t ;;
       palpation) bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
@@ -41,8 +53,11 @@ task() {  # task NAME: both sides of one task
     esac
   done
 }
-for t in ${TASKS-cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum}; do
-  task $t
+for t in ${TASKS-$order}; do
+  case " $paper_later " in *" $t "*) PAPER=no task $t ;; *) task $t ;; esac
+done
+for t in ${TASKS-$order}; do
+  case " $paper_later " in *" $t "*) task $t base ;; esac
 done
 # Other settings on the same seeds where a target failed, in benchmarks/v1/fresh/<setting>/<task> (a diagnosis: what
 # carries the failure; no choice is made from it):  TASKS= DIAGNOSE="guarded/cartpole_paper" bash ...
