@@ -148,6 +148,16 @@ if [ "$phase" = o ]; then
   palp v1 auto_imitation_off --algos rlap_mop --set planner_backend=torch $rank $off $all
   palp v2 auto_imitation_off --algos rlap_mop --set planner_backend=torch $rank $off --seeds 103 118
 fi
+# Plans always executed, imitated only while an estimate says the critic is not trusted (CHOICE.md, phase p), on
+# DDPG and TD3 (SAC's candidate is phase m's); every seed, the riskiest task first.
+untrusted="$rank --set trust_unestimated=true --set plan_acceptance=always --set imitation_filter=all"
+if [ "$phase" = p ]; then
+  mop auto_imitate_untrusted_clr --critic-lr 2.5e-5 $untrusted $all
+  mop auto_imitate_untrusted $untrusted $all
+  palp v1 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
+  bench td3_auto_imitate_untrusted --algos rlap_mop_td3 $untrusted
+  palp v2 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
