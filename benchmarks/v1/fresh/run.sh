@@ -6,26 +6,26 @@
 # Resumable: finished runs are kept. The candidates (CANDIDATE=, phase_n unless named):
 #   phase_n: seeds 300-, out benchmarks/v1/fresh: `auto` on `rank`, 0.8 without the guards before the first
 #            estimate on DDPG and TD3, 0.5 with them on SAC;
-#   phase_o: seeds 400-, out benchmarks/v1/fresh_400: phase_n's with no imitation while the critic is trusted
-#            (imitation_filter=all). The paper's rows that no target needs (cart-pole at the paper's lrs, TD3, SAC,
-#            InvertedPendulum) run last, for the record.
+#   phase_p: seeds 400-, out benchmarks/v1/fresh_400: on DDPG and TD3 every plan executed and imitated only while
+#            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. The paper's rows that no
+#            target needs (cart-pole at the paper's lrs, TD3, SAC, InvertedPendulum) run last, for the record.
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none)
 set -euo pipefail
 candidate=${CANDIDATE:-phase_n}
 case $candidate in
-  phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} own="" paper_later=""
+  phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} paper_later="" ddpg_own="--set trust_unestimated=false"
     order="cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum" ;;
-  phase_o) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} own="--set imitation_filter=all"
-    paper_later="cartpole_paper cartpole_sac cartpole_td3 inverted_pendulum"
-    order="cartpole_paper cartpole_sac cartpole_td3 cartpole_critic_lr_2.5e-5 palpation inverted_pendulum palpation_v2" ;;
-  *) echo "no candidate $candidate (phase_n, phase_o)" >&2; exit 2 ;;
+  phase_p) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} paper_later="cartpole_paper cartpole_sac cartpole_td3 inverted_pendulum"
+    ddpg_own="--set trust_unestimated=true --set plan_acceptance=always --set imitation_filter=all"
+    order="cartpole_critic_lr_2.5e-5 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
+  *) echo "no candidate $candidate (phase_n, phase_p)" >&2; exit 2 ;;
 esac
 seeds() { seq -s ' ' $first $((first - 1 + $1)); }
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan "$@"; }
 paper="--set planning=paper"
 auto="--set planning=auto --set trust_estimate=rank --audit-freq 1000"
-ddpg_auto="$auto --set trust_threshold=0.8 --set trust_unestimated=false $own"
-sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true $own"
+ddpg_auto="$auto --set trust_threshold=0.8 $ddpg_own"
+sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
 torch="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
