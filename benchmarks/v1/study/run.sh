@@ -158,6 +158,19 @@ if [ "$phase" = p ]; then
   bench td3_auto_imitate_untrusted --algos rlap_mop_td3 $untrusted
   palp v2 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
 fi
+# Phase p's candidate with the cart-pole rules on 40 tuning seeds (CHOICE.md, phase q): seeds 120-139 added to the
+# beside rows (in more2/) and to the candidate's folders, then phase p's other tasks.
+if [ "$phase" = q ]; then
+  forty="--seeds $(seq -s ' ' 100 139)" more2="--seeds $(seq -s ' ' 120 139)"
+  bench more2/ddpg_clr --algos ddpg --critic-lr 2.5e-5 $more2
+  mop more2/paper_clr --critic-lr 2.5e-5 $more2
+  mop auto_imitate_untrusted_clr --critic-lr 2.5e-5 $untrusted $forty
+  bench more2/ddpg --algos ddpg $more2
+  mop auto_imitate_untrusted $untrusted $forty
+  palp v1 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
+  bench td3_auto_imitate_untrusted --algos rlap_mop_td3 $untrusted
+  palp v2 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
