@@ -9,7 +9,9 @@
 #   phase_p: seeds 400-, out benchmarks/v1/fresh_400: on DDPG and TD3 every plan executed and imitated only while
 #            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. The paper's rows that no
 #            target needs (cart-pole at the paper's lrs, TD3, SAC, InvertedPendulum) run last, for the record.
-#   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none)
+#   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none;
+#   SIDES=base for the baselines alone, which no candidate changes; STALE=--accept-stale reuses finished runs of
+#   older code that trains them bitwise the same, benchmarks/fingerprints.py)
 set -euo pipefail
 candidate=${CANDIDATE:-phase_n}
 case $candidate in
@@ -21,7 +23,7 @@ case $candidate in
   *) echo "no candidate $candidate (phase_n, phase_p)" >&2; exit 2 ;;
 esac
 seeds() { seq -s ' ' $first $((first - 1 + $1)); }
-bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan "$@"; }
+bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan ${STALE:-} "$@"; }
 paper="--set planning=paper"
 auto="--set planning=auto --set trust_estimate=rank --audit-freq 1000"
 ddpg_auto="$auto --set trust_threshold=0.8 $ddpg_own"
@@ -34,7 +36,7 @@ task() {  # task NAME [SIDES]: both sides of one task (or those named: base, can
   # RLAP where PAPER=no
   local t=$1 who mode algos dir rlap=rlap_mop
   [ "${PAPER:-yes}" = no ] && rlap=""
-  for who in ${2:-base candidate}; do
+  for who in ${2:-${SIDES:-base candidate}}; do
     if [ $who = base ]; then mode=$paper algos="ddpg $rlap" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
       cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
