@@ -9,6 +9,8 @@
 #   phase_p: seeds 400-, out benchmarks/v1/fresh_400: on DDPG and TD3 every plan executed and imitated only while
 #            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. The paper's rows that no
 #            target needs (cart-pole at the paper's lrs, TD3, SAC, InvertedPendulum) run last, for the record.
+#            It failed its tuning-seed rules (phase q), so only its baselines run (SIDES=base): those a next
+#            candidate is confirmed against on these seeds.
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none;
 #   SIDES=base for the baselines alone, which no candidate changes; STALE=--accept-stale reuses finished runs of
 #   older code that trains them bitwise the same, benchmarks/fingerprints.py)
