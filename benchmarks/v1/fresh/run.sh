@@ -7,19 +7,18 @@
 #   phase_n: seeds 300-, out benchmarks/v1/fresh: `auto` on `rank`, 0.8 without the guards before the first
 #            estimate on DDPG and TD3, 0.5 with them on SAC;
 #   phase_p: seeds 400-, out benchmarks/v1/fresh_400: on DDPG and TD3 every plan executed and imitated only while
-#            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. The paper's rows that no
-#            target needs (cart-pole at the paper's lrs, TD3, SAC, InvertedPendulum) run last, for the record.
-#            It failed its tuning-seed rules (phase q), so only its baselines run (SIDES=base): those a next
-#            candidate is confirmed against on these seeds.
+#            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. It failed its
+#            tuning-seed rules (phase q), so only its baselines run (SIDES=base): those a next candidate is
+#            confirmed against on these seeds.
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none;
 #   SIDES=base for the baselines alone, which no candidate changes; STALE=--accept-stale reuses finished runs of
 #   older code that trains them bitwise the same, benchmarks/fingerprints.py)
 set -euo pipefail
 candidate=${CANDIDATE:-phase_n}
 case $candidate in
-  phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} paper_later="" ddpg_own="--set trust_unestimated=false"
+  phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} ddpg_own="--set trust_unestimated=false"
     order="cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum" ;;
-  phase_p) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} paper_later="cartpole_paper cartpole_sac cartpole_td3 inverted_pendulum"
+  phase_p) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400}
     ddpg_own="--set trust_unestimated=true --set plan_acceptance=always --set imitation_filter=all"
     order="cartpole_critic_lr_2.5e-5 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
   *) echo "no candidate $candidate (phase_n, phase_p)" >&2; exit 2 ;;
@@ -34,18 +33,16 @@ torch="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
 # One task at a time, baselines then candidate, the riskiest first, so that every finished task is a whole verdict.
-task() {  # task NAME [SIDES]: both sides of one task (or those named: base, candidate); the base without the paper's
-  # RLAP where PAPER=no
-  local t=$1 who mode algos dir rlap=rlap_mop
-  [ "${PAPER:-yes}" = no ] && rlap=""
-  for who in ${2:-${SIDES:-base candidate}}; do
-    if [ $who = base ]; then mode=$paper algos="ddpg $rlap" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
+task() {  # task NAME: both sides of one task (or those SIDES names: base, candidate)
+  local t=$1 who mode algos dir
+  for who in ${SIDES:-base candidate}; do
+    if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
       cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
         --critic-lr 2.5e-5 --out $dir/$t ;;
-      cartpole_sac) if [ $who = base ]; then algos="sac ${rlap:+rlap_mop_sac}"; else algos=rlap_mop_sac mode=$sac_auto; fi
+      cartpole_sac) if [ $who = base ]; then algos="sac rlap_mop_sac"; else algos=rlap_mop_sac mode=$sac_auto; fi
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
-      cartpole_td3) if [ $who = base ]; then algos="td3 ${rlap:+rlap_mop_td3}"; else algos=rlap_mop_td3; fi
+      cartpole_td3) if [ $who = base ]; then algos="td3 rlap_mop_td3"; else algos=rlap_mop_td3; fi
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
       cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/$t ;;
       palpation) bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
@@ -58,10 +55,7 @@ task() {  # task NAME [SIDES]: both sides of one task (or those named: base, can
   done
 }
 for t in ${TASKS-$order}; do
-  case " $paper_later " in *" $t "*) PAPER=no task $t ;; *) task $t ;; esac
-done
-for t in ${TASKS-$order}; do
-  case " $paper_later " in *" $t "*) task $t base ;; esac
+  task $t
 done
 # Other settings on the same seeds where a target failed, in benchmarks/v1/fresh/<setting>/<task> (a diagnosis: what
 # carries the failure; no choice is made from it):  TASKS= DIAGNOSE="guarded/cartpole_paper" bash ...
