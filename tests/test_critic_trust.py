@@ -117,8 +117,40 @@ def test_trust_unestimated_keeps_the_guards_until_the_first_estimate() -> None:
     assert model.guards().imitation_filter == "q"
 
 
+def test_trust_exit_threshold_keeps_the_trust_through_a_dip() -> None:
+    model = RLAP_MOP(
+        "MlpPolicy",
+        CARTPOLE,
+        **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8, trust_exit_threshold=0.5),
+    )
+    trust = model.critic_trust
+    for rank, trusted in (
+        (0.7, False),
+        (0.85, True),
+        (0.6, True),
+        (float("nan"), False),
+        (0.6, True),
+        (0.4, False),
+        (0.6, False),
+        (0.8, True),
+    ):
+        trust.record({"rank": rank, "r2": 0.0})
+        assert trust.trusted is trusted, rank
+        assert (model.guards() is NO_GUARDS) is not trusted
+    plain = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8))
+    for rank in (0.85, 0.6):
+        plain.critic_trust.record({"rank": rank, "r2": 0.0})
+    assert not plain.critic_trust.trusted  # without an exit threshold one low estimate ends the trust
+    with pytest.raises(ValueError, match="trust_exit_threshold"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_threshold=0.5, trust_exit_threshold=0.6))
+
+
 def test_auto_estimates_in_training_logs_and_saves_the_trust(tmp_path) -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_freq=200, trust_window=200))
+    model = RLAP_MOP(
+        "MlpPolicy",
+        CARTPOLE,
+        **tiny_kwargs(planning="auto", trust_freq=200, trust_window=200, trust_exit_threshold=0.3),
+    )
     model.learn(1000)
     assert model.critic_trust.estimated_at == 800
     assert np.isfinite(model.critic_trust.value)

@@ -82,6 +82,8 @@ class CriticTrust:
     :param estimate: which statistic :attr:`value` is, ``"r2"`` or ``"rank"``
     :param unestimated: whether the critic counts as trusted while it has no estimate (NaN: before the first one,
         or with fewer than :data:`MIN_TRANSITIONS` transitions of completed episodes)
+    :param exit_threshold: once trusted, the critic stays trusted until an estimate falls below this (at most
+        ``threshold``); ``None``: untrusted again below ``threshold``
     """
 
     window: int = 2000
@@ -89,6 +91,9 @@ class CriticTrust:
     threshold: float = 0.5
     estimate: str = "r2"
     unestimated: bool = False
+    exit_threshold: float | None = None
+    #: whether the newest estimates left the critic trusted (with ``exit_threshold``: the trust they carry over)
+    held: bool = False
     #: the newest estimates, ``{"rank": ..., "r2": ...}`` (NaN until enough episodes have completed)
     estimates: dict[str, float] = field(default_factory=lambda: {"rank": float("nan"), "r2": float("nan")})
     #: ``num_timesteps`` of the newest estimate (-1: none yet)
@@ -104,6 +109,13 @@ class CriticTrust:
             raise ValueError(f"trust_threshold must be finite (an R^2 or a rank correlation), got {self.threshold}")
         if self.estimate not in ("r2", "rank"):
             raise ValueError(f"trust_estimate must be 'r2' or 'rank', got {self.estimate!r}")
+        if self.exit_threshold is not None and not (
+            np.isfinite(self.exit_threshold) and self.exit_threshold <= self.threshold
+        ):
+            raise ValueError(
+                f"trust_exit_threshold must be finite and at most trust_threshold ({self.threshold}), or None, got "
+                f"{self.exit_threshold}"
+            )
 
     @property
     def value(self) -> float:
@@ -115,7 +127,9 @@ class CriticTrust:
     @property
     def trusted(self) -> bool:
         value = self.value
-        return self.unestimated if np.isnan(value) else bool(value >= self.threshold)
+        if np.isnan(value):
+            return self.unestimated
+        return self.held if self.exit_threshold is not None else bool(value >= self.threshold)
 
     def due(self, num_timesteps: int) -> bool:
         return (
@@ -141,7 +155,7 @@ class CriticTrust:
         self.estimated_at = num_timesteps
         found = realised_returns(buffer, self.window, gamma)
         if len(found.rows) < MIN_TRANSITIONS:
-            self.estimates = {"rank": float("nan"), "r2": float("nan")}
+            self.record({"rank": float("nan"), "r2": float("nan")})
             return
         tensor = lambda array: th.as_tensor(to_network(array), dtype=th.float32, device=device)  # noqa: E731
         with th.no_grad():
@@ -158,4 +172,12 @@ class CriticTrust:
                 last_obs = tensor(last)
                 value = q_value(last_obs, policy_action(last_obs)).cpu().numpy()
                 returns[found.truncated] += found.tail_discount[found.truncated] * value
-        self.estimates = {"rank": spearman(q, returns), "r2": _r2(q, returns)}
+        self.record({"rank": spearman(q, returns), "r2": _r2(q, returns)})
+
+    def record(self, estimates: dict[str, float]) -> None:
+        """Take ``estimates`` as the newest and carry the trust over (:attr:`held`); a NaN estimate leaves it."""
+        self.estimates = estimates
+        value = self.value
+        if not np.isnan(value):
+            exit_threshold = self.threshold if self.exit_threshold is None else self.exit_threshold
+            self.held = bool(value >= self.threshold or (self.held and value >= exit_threshold))

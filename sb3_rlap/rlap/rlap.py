@@ -172,6 +172,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     :param trust_unestimated: under ``planning="auto"``, whether the guards are in force while the critic's trust
         has no estimate (until the estimate ``trust_freq`` steps in, or while too few episodes have completed):
         ``False``, the paper's behaviour until the critic is measured; ``True``, the guarded mode's
+    :param trust_exit_threshold: under ``planning="auto"``, once trusted the critic stays trusted until an
+        estimate falls below this (at most ``trust_threshold``), so that one low estimate does not switch the
+        guards off; ``None`` (the default): untrusted again below ``trust_threshold``
     :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
     :param trust_freq: environment steps between two estimates of the critic's trust
     :param warm_generations: warm-started searches: where an env's previous step was planned too (and did not end
@@ -225,6 +228,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         trust_threshold: float = 0.5,
         trust_estimate: str = "r2",
         trust_unestimated: bool = False,
+        trust_exit_threshold: float | None = None,
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,
@@ -285,7 +289,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.plan_acceptance = guards["plan_acceptance"]
         self.acceptance_margin = acceptance_margin
         self.imitation_filter = guards["imitation_filter"]
-        self.critic_trust = CriticTrust(trust_window, trust_freq, trust_threshold, trust_estimate, trust_unestimated)
+        self.critic_trust = CriticTrust(
+            trust_window, trust_freq, trust_threshold, trust_estimate, trust_unestimated, trust_exit_threshold
+        )
         self.warm_generations = None if warm_generations is None else int(warm_generations)
         # Training state (saved): each env's final population of the previous step, for warm_generations.
         self.search_memory = SearchMemory()

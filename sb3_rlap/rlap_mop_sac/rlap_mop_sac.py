@@ -85,6 +85,7 @@ class RLAP_MOP_SAC(MultiObjectivePlanning, SACUpdates, SAC):
         trust_threshold: float = 0.5,
         trust_estimate: str = "r2",
         trust_unestimated: bool = False,
+        trust_exit_threshold: float | None = None,
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,

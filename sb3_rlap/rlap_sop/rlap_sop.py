@@ -77,6 +77,7 @@ class RLAP_SOP(SingleObjectivePlanning, TD3Updates, DDPG):
         trust_threshold: float = 0.5,
         trust_estimate: str = "r2",
         trust_unestimated: bool = False,
+        trust_exit_threshold: float | None = None,
         trust_window: int = 2000,
         trust_freq: int = 1000,
         warm_generations: int | None = None,
