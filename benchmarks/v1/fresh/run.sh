@@ -6,10 +6,9 @@
 # Resumable: finished runs are kept. The candidates (CANDIDATE=, phase_n unless named):
 #   phase_n: seeds 300-, out benchmarks/v1/fresh: `auto` on `rank`, 0.8 without the guards before the first
 #            estimate on DDPG and TD3, 0.5 with them on SAC;
-#   phase_p: seeds 400-, out benchmarks/v1/fresh_400: on DDPG and TD3 every plan executed and imitated only while
-#            an estimate says the critic is not trusted (rank at 0.8); on SAC phase_n's. It failed its
-#            tuning-seed rules (phase q), so only its baselines run (SIDES=base): those a next candidate is
-#            confirmed against on these seeds.
+#   phase_r: seeds 400-, out benchmarks/v1/fresh_400: phase_n's with, on DDPG and TD3, the trust ended only below
+#            0.5 (trust_exit_threshold). Its baselines ran first, under phase p's name (SIDES=base: no candidate
+#            changes them), while phase p, which failed its tuning-seed rules, was not confirmed.
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none;
 #   SIDES=base for the baselines alone, which no candidate changes; STALE=--accept-stale reuses finished runs of
 #   older code that trains them bitwise the same, benchmarks/fingerprints.py)
@@ -18,10 +17,10 @@ candidate=${CANDIDATE:-phase_n}
 case $candidate in
   phase_n) first=300 out=${FRESH_OUT:-benchmarks/v1/fresh} ddpg_own="--set trust_unestimated=false"
     order="cartpole_critic_lr_2.5e-5 cartpole_sac palpation cartpole_paper cartpole_td3 palpation_v2 inverted_pendulum" ;;
-  phase_p) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400}
-    ddpg_own="--set trust_unestimated=true --set plan_acceptance=always --set imitation_filter=all"
+  phase_r) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400}
+    ddpg_own="--set trust_unestimated=false --set trust_exit_threshold=0.5"
     order="cartpole_critic_lr_2.5e-5 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
-  *) echo "no candidate $candidate (phase_n, phase_p)" >&2; exit 2 ;;
+  *) echo "no candidate $candidate (phase_n, phase_r)" >&2; exit 2 ;;
 esac
 seeds() { seq -s ' ' $first $((first - 1 + $1)); }
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan ${STALE:-} "$@"; }

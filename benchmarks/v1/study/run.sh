@@ -171,6 +171,18 @@ if [ "$phase" = q ]; then
   bench td3_auto_imitate_untrusted --algos rlap_mop_td3 $untrusted
   palp v2 auto_imitate_untrusted --algos rlap_mop --set planner_backend=torch $untrusted $all
 fi
+# Phase i's auto with the trust ended only below 0.5 (trust_exit_threshold; CHOICE.md, phase r) on DDPG and TD3 (SAC's
+# candidate is phase m's): the cart-pole on 40 tuning seeds, the riskiest first; on Palpation-v2 the seed whose phase
+# i run trusted its critic (118) and a control (103): the others train as phase i's, bitwise.
+exiting="$rank --set trust_exit_threshold=0.5"
+if [ "$phase" = r ]; then
+  forty="--seeds $(seq -s ' ' 100 139)"
+  mop auto_rank_exit $exiting $forty
+  mop auto_rank_exit_clr --critic-lr 2.5e-5 $exiting $forty
+  palp v1 auto_rank_exit --algos rlap_mop --set planner_backend=torch $exiting $all
+  bench td3_auto_rank_exit --algos rlap_mop_td3 $exiting
+  palp v2 auto_rank_exit --algos rlap_mop --set planner_backend=torch $exiting --seeds 103 118
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
