@@ -1,8 +1,8 @@
-"""The rules of phases h, i, l, m, o, p and q (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base
+"""The rules of phases h, i, l, m, o, p, q, r and s (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base
 (DDPG, TD3 or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
 
     python benchmarks/v1/study/auto_rule.py [--auto auto_rank] [--sac-auto FOLDER] [--fill palpation_v2/auto_rank]
-        [--more2]
+        [--more2 | --more3]
 
 ``--fill`` names folders whose runs stand for the candidate's of the same task (the same parent folder) on the seeds
 the candidate did not run: those of an earlier candidate that trains them bitwise as this one does.
@@ -111,6 +111,7 @@ def main() -> None:
     parser.add_argument("--sac-auto", help="the candidate's SAC folder, where it is not sac_{--auto}")
     parser.add_argument("--fill", nargs="*", default=[], help="folders standing for the candidate's missing seeds")
     parser.add_argument("--more2", action="store_true", help="the cart-pole's DDPG and paper rows with more2/ seeds")
+    parser.add_argument("--more3", action="store_true", help="as --more2, with the more3/ seeds as well")
     args = parser.parse_args()
     verdicts = []
     for task, (rows, metric, kind) in TASKS.items():
@@ -120,9 +121,11 @@ def main() -> None:
         # The candidate's own runs come last and replace a filled seed's.
         auto = [fill for fill in args.fill if os.path.dirname(fill) == os.path.dirname(auto[0])] + auto
         folders_of = {**rows, "auto": auto}
-        if args.more2 and task.startswith("cart-pole"):  # phase q: seeds 120-139 beside the base and the paper
+        # Phase q: seeds 120-139 beside the base and the paper; phase s: 140-179 as well.
+        extra = ["more2/"] if args.more2 else ["more2/", "more3/"] if args.more3 else []
+        if task.startswith("cart-pole"):
             for name in ("base", "paper"):
-                folders_of[name] = rows[name] + ["more2/" + rows[name][0]]
+                folders_of[name] = rows[name] + [more + rows[name][0] for more in extra]
         records = {name: seeds_of(folders) for name, folders in folders_of.items()}
         print(f"\n### {task} (tuning seeds)\n")
         print("| row | seeds | " + " | ".join(COLUMNS) + f" | p {metric} vs base | p {metric} vs paper |")

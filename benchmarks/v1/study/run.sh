@@ -183,6 +183,19 @@ if [ "$phase" = r ]; then
   bench td3_auto_rank_exit --algos rlap_mop_td3 $exiting
   palp v2 auto_rank_exit --algos rlap_mop --set planner_backend=torch $exiting --seeds 103 118
 fi
+# Phase r's candidate with the cart-pole rules on 80 tuning seeds (CHOICE.md, phase s): seeds 140-179 added to the
+# beside rows (in more3/) and to the candidate's folders, the critic lr 2.5e-5 first, then phase r's other tasks.
+if [ "$phase" = s ]; then
+  eighty="--seeds $(seq -s ' ' 100 179)" more3="--seeds $(seq -s ' ' 140 179)"
+  bench more3/ddpg_clr --algos ddpg --critic-lr 2.5e-5 $more3
+  mop more3/paper_clr --critic-lr 2.5e-5 $more3
+  mop auto_rank_exit_clr --critic-lr 2.5e-5 $exiting $eighty
+  bench more3/ddpg --algos ddpg $more3
+  mop auto_rank_exit $exiting $eighty
+  palp v1 auto_rank_exit --algos rlap_mop --set planner_backend=torch $exiting $all
+  bench td3_auto_rank_exit --algos rlap_mop_td3 $exiting
+  palp v2 auto_rank_exit --algos rlap_mop --set planner_backend=torch $exiting --seeds 103 118
+fi
 # warm_generations=5 (a planned env's search resumed for 5 generations) against the fresh search of the paper rows,
 # on the tuning seeds 100-109 (python benchmarks/v1/study/warm_rule.py).
 # planning=paper named: the paper rows ran it as the default.
