@@ -1,4 +1,4 @@
-"""The rules of phases h, i, l, m, o, p, q, r and s (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base
+"""The rules of phases h, i and l-s (CHOICE.md) on the tuning seeds: ``planning="auto"`` against the base
 (DDPG, TD3 or SAC) and the paper's RLAP, with the guarded RLAP beside them, on each task of the study.
 
     python benchmarks/v1/study/auto_rule.py [--auto auto_rank] [--sac-auto FOLDER] [--fill palpation_v2/auto_rank]
