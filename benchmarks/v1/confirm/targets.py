@@ -3,13 +3,19 @@ committed runs of DDPG (or the base) and the paper's RLAP-MOP on the same seeds 
 
     python benchmarks/v1/confirm/targets.py [--mode auto_rank] [--reuse auto_rank]
     python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh --mode phase_n
+    python benchmarks/v1/confirm/targets.py --fresh benchmarks/v1/fresh_500 --mode phase_r \
+        --paper-controls paper_controls
+    python benchmarks/v1/confirm/targets.py --trusted-seeds FOLDER
 
 ``--reuse`` names a confirmed mode whose runs stand for this mode's on the tasks it did not run (a mode that trains
 those tasks bitwise as that one does, benchmarks/fingerprints.py). Prints per task the rows (mean (std)), Welch's p
 of the mode against the base and the paper's RLAP-MOP, and whether the target holds (Welch at 5 %); a task whose
 runs are missing is reported as not run. ``--fresh DIR`` reads every row from another set of seeds: the base and
 the paper's RLAP-MOP from ``DIR/<task folder>``, the mode from ``DIR/<mode>/<task folder>`` (the task folders of
-``confirm/<mode>/``).
+``confirm/<mode>/``). ``--paper-controls SUB`` reads the paper's runs from ``DIR/SUB/<task folder>`` instead: run
+on some control seeds and on every seed where the mode trusted its critic; on the other seeds the mode trains as the
+paper's, so its runs stand for the paper's there, provided every control ends exactly as the mode's run on its seed.
+``--trusted-seeds FOLDER`` prints the seeds of FOLDER's runs whose critic was trusted in some audit window.
 """
 
 from __future__ import annotations
@@ -68,6 +74,33 @@ def cell(values: np.ndarray) -> str:
     return "—" if not len(values) else f"{values.mean():.3g} ({values.std(ddof=1) if len(values) > 1 else 0:.2g})"
 
 
+def trusted_seeds(folder: str) -> list[str]:
+    """The seeds of the RLAP runs in ``folder`` whose rank estimate reached the trust threshold in some window."""
+    import json
+
+    with open(os.path.join(folder, "summary.json")) as file:
+        summary = json.load(file)
+    seeds = []
+    for algo, entry in summary["algorithms"].items():
+        threshold = float(summary["settings"]["hyperparams"][algo]["trust_threshold"])
+        for seed, record in entry["per_seed"].items():
+            if any((w["critic_trust"] or 0.0) >= threshold for w in record["audit_windows"]):
+                seeds.append(seed)
+    return seeds
+
+
+def paper_from_controls(controls: dict[str, dict], mode: dict[str, dict], trusted: list[str]) -> tuple[dict, str]:
+    """The paper's row: its runs on the controls and trusted seeds, the mode's on the others; or why not."""
+    differ = [seed for seed in controls if seed in mode and (controls[seed]["ER"], controls[seed]["SR"]) !=
+              (mode[seed]["ER"], mode[seed]["SR"]) and seed not in trusted]  # fmt: skip
+    missing = [seed for seed in trusted if seed not in controls]
+    if differ or missing:
+        return {}, f"controls differing from the mode's runs: {differ}; trusted seeds without a paper run: {missing}"
+    return {seed: controls.get(seed, record) for seed, record in mode.items()}, (
+        f"the paper's runs on {len(controls)} seeds (every control equal to the mode's run), the mode's on the others"
+    )
+
+
 def verdict(kind: str, mode: dict, base: dict, paper: dict) -> tuple[bool, str]:
     """Whether the target of ``kind`` holds, and its figures."""
 
@@ -99,7 +132,12 @@ def main() -> None:
     parser.add_argument("--mode", default="auto_rank", help="the folder under benchmarks/v1/confirm/")
     parser.add_argument("--reuse", help="the folder under benchmarks/v1/confirm/ of the tasks --mode did not run")
     parser.add_argument("--fresh", help="a folder of runs on other seeds: every row from it (see above)")
+    parser.add_argument("--paper-controls", help="with --fresh: the subfolder of the paper's control runs (see above)")
+    parser.add_argument("--trusted-seeds", metavar="FOLDER", help="print the seeds where FOLDER's runs trusted")
     args = parser.parse_args()
+    if args.trusted_seeds:
+        print(" ".join(trusted_seeds(args.trusted_seeds)))
+        return
     confirm = os.path.join(V1, "confirm") if args.fresh is None else args.fresh
     lines = []
     for task, (folder, base, algo, mode_folder, kind) in TASKS.items():
@@ -112,6 +150,13 @@ def main() -> None:
             "paper": paper_runs,
             args.mode: first_runs(os.path.join(confirm, args.mode), mode_folder, algo),
         }
+        note = ""
+        if args.paper_controls and rows[args.mode] and kind.startswith("helps"):
+            controls = first_runs(os.path.join(args.fresh, args.paper_controls), mode_folder, algo)
+            mode_dir = next(os.path.join(confirm, args.mode, f) for f in mode_folder.split("|")
+                            if os.path.exists(os.path.join(confirm, args.mode, f, "summary.json")))  # fmt: skip
+            rows["paper"], note = paper_from_controls(controls, rows[args.mode], trusted_seeds(mode_dir))
+            print(f"The paper's row: {note}.")
         reused = not rows[args.mode] and args.reuse is not None
         if reused:
             rows[args.mode] = first_runs(os.path.join(confirm, args.reuse), mode_folder, algo)

@@ -9,6 +9,9 @@
 #   phase_r: seeds 400-, out benchmarks/v1/fresh_400: phase_n's with, on DDPG and TD3, the trust ended only below
 #            0.5 (trust_exit_threshold). Its baselines ran first, under phase p's name (SIDES=base: no candidate
 #            changes them), while phase p, which failed its tuning-seed rules, was not confirmed.
+#   phase_t: phase_r's candidate and seeds, with the critic lr 2.5e-5 task on 100 seeds 500-599 in
+#            benchmarks/v1/fresh_500 (DDPG on all, the paper's RLAP-MOP on the controls 500-509 and on every seed
+#            where the candidate trusted its critic; on the others the candidate trains as the paper's).
 #   bash benchmarks/v1/fresh/run.sh                  (or TASKS="palpation ..." for some tasks, TASKS= for none;
 #   SIDES=base for the baselines alone, which no candidate changes; STALE=--accept-stale reuses finished runs of
 #   older code that trains them bitwise the same, benchmarks/fingerprints.py)
@@ -20,7 +23,10 @@ case $candidate in
   phase_r) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400}
     ddpg_own="--set trust_unestimated=false --set trust_exit_threshold=0.5"
     order="cartpole_critic_lr_2.5e-5 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
-  *) echo "no candidate $candidate (phase_n, phase_r)" >&2; exit 2 ;;
+  phase_t) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} candidate=phase_r
+    ddpg_own="--set trust_unestimated=false --set trust_exit_threshold=0.5"
+    order="critic_lr_500 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
+  *) echo "no candidate $candidate (phase_n, phase_r, phase_t)" >&2; exit 2 ;;
 esac
 seeds() { seq -s ' ' $first $((first - 1 + $1)); }
 bench() { python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan ${STALE:-} "$@"; }
@@ -34,6 +40,7 @@ pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pe
 # One task at a time, baselines then candidate, the riskiest first, so that every finished task is a whole verdict.
 task() {  # task NAME: both sides of one task (or those SIDES names: base, candidate)
   local t=$1 who mode algos dir
+  if [ $t = critic_lr_500 ]; then critic_lr_500; return; fi
   for who in ${SIDES:-base candidate}; do
     if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
@@ -52,6 +59,22 @@ task() {  # task NAME: both sides of one task (or those SIDES names: base, candi
       *) echo "no task $t" >&2; exit 2 ;;
     esac
   done
+}
+# Phase t's critic lr 2.5e-5 task: the paper's runs where the candidate's critic was trusted, read off its audit
+# windows (an estimate at least the trust threshold) once its runs are done.
+critic_lr_500() {
+  local dir=${FRESH_500:-benchmarks/v1/fresh_500} t=cartpole_critic_lr_2.5e-5 trusted
+  local critic="--env $v1 $torch --eval-freq 600 --critic-lr 2.5e-5"
+  if [[ ${SIDES:-base candidate} == *base* ]]; then
+    bench $critic --seeds $(seq -s ' ' 500 599) --algos ddpg $paper --out $dir/$t
+    bench $critic --seeds $(seq -s ' ' 500 509) --algos rlap_mop $paper --out $dir/paper_controls/$t
+  fi
+  [[ ${SIDES:-base candidate} == *candidate* ]] || return 0
+  bench $critic --seeds $(seq -s ' ' 500 599) --algos rlap_mop $ddpg_auto --out $dir/$candidate/$t
+  trusted=$(python benchmarks/v1/confirm/targets.py --trusted-seeds $dir/$candidate/$t)
+  if [ -n "$trusted" ]; then
+    bench $critic --seeds $(printf '%s\n' $(seq 500 509) $trusted | sort -nu) --algos rlap_mop $paper --out $dir/paper_controls/$t
+  fi
 }
 for t in ${TASKS-$order}; do
   task $t
