@@ -64,16 +64,16 @@ task() {  # task NAME: both sides of one task (or those SIDES names: base, candi
 # windows (an estimate at least the trust threshold) once its runs are done.
 critic_lr_500() {
   local dir=${FRESH_500:-benchmarks/v1/fresh_500} t=cartpole_critic_lr_2.5e-5 trusted
-  local critic="--env $v1 $torch --eval-freq 600 --critic-lr 2.5e-5"
+  local critic="--env $v1 --eval-freq 600 --critic-lr 2.5e-5"
   if [[ ${SIDES:-base candidate} == *base* ]]; then
-    bench $critic --seeds $(seq -s ' ' 500 599) --algos ddpg $paper --out $dir/$t
-    bench $critic --seeds $(seq -s ' ' 500 509) --algos rlap_mop $paper --out $dir/paper_controls/$t
+    bench $critic --seeds $(seq -s ' ' 500 599) --algos ddpg --out $dir/$t
+    bench $critic --seeds $(seq -s ' ' 500 509) --algos rlap_mop $torch $paper --out $dir/paper_controls/$t
   fi
   [[ ${SIDES:-base candidate} == *candidate* ]] || return 0
-  bench $critic --seeds $(seq -s ' ' 500 599) --algos rlap_mop $ddpg_auto --out $dir/$candidate/$t
+  bench $critic --seeds $(seq -s ' ' 500 599) --algos rlap_mop $torch $ddpg_auto --out $dir/$candidate/$t
   trusted=$(python benchmarks/v1/confirm/targets.py --trusted-seeds $dir/$candidate/$t)
   if [ -n "$trusted" ]; then
-    bench $critic --seeds $(printf '%s\n' $(seq 500 509) $trusted | sort -nu) --algos rlap_mop $paper --out $dir/paper_controls/$t
+    bench $critic --seeds $(printf '%s\n' $(seq 500 509) $trusted | sort -nu) --algos rlap_mop $torch $paper --out $dir/paper_controls/$t
   fi
 }
 for t in ${TASKS-$order}; do
