@@ -25,6 +25,7 @@ case $candidate in
     order="cartpole_critic_lr_2.5e-5 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
   phase_t) first=400 out=${FRESH_OUT:-benchmarks/v1/fresh_400} candidate=phase_r
     ddpg_own="--set trust_unestimated=false --set trust_exit_threshold=0.5"
+    base_alone="cartpole_paper cartpole_td3 cartpole_sac inverted_pendulum"
     order="critic_lr_500 cartpole_paper palpation cartpole_td3 cartpole_sac inverted_pendulum palpation_v2" ;;
   *) echo "no candidate $candidate (phase_n, phase_r, phase_t)" >&2; exit 2 ;;
 esac
@@ -37,25 +38,30 @@ sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
 torch="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
+# The base alone (no paper's RLAP-MOP, no RLAP settings) on the tasks in $base_alone, whose targets do not read the
+# paper's row (targets.py: its kind is not "helps").
+alone() {
+  if [ $who = base ] && [[ " ${base_alone:-} " == *" $t "* ]]; then algos=${algos%% *} mode= torch=; fi
+}
 # One task at a time, baselines then candidate, the riskiest first, so that every finished task is a whole verdict.
 task() {  # task NAME: both sides of one task (or those SIDES names: base, candidate)
-  local t=$1 who mode algos dir
+  local t=$1 who mode algos dir torch=$torch
   if [ $t = critic_lr_500 ]; then critic_lr_500; return; fi
   for who in ${SIDES:-base candidate}; do
     if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
       cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
         --critic-lr 2.5e-5 --out $dir/$t ;;
-      cartpole_sac) if [ $who = base ]; then algos="sac rlap_mop_sac"; else algos=rlap_mop_sac mode=$sac_auto; fi
+      cartpole_sac) if [ $who = base ]; then algos="sac rlap_mop_sac"; else algos=rlap_mop_sac mode=$sac_auto; fi; alone
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
-      cartpole_td3) if [ $who = base ]; then algos="td3 rlap_mop_td3"; else algos=rlap_mop_td3; fi
+      cartpole_td3) if [ $who = base ]; then algos="td3 rlap_mop_td3"; else algos=rlap_mop_td3; fi; alone
         bench --env $v1 --seeds $(seeds 10) --algos $algos $mode --eval-freq 600 --out $dir/$t ;;
-      cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/$t ;;
+      cartpole_paper) alone; bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 --out $dir/$t ;;
       palpation) bench --env sb3_rlap/Palpation-v1 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
         --out $dir/$t ;;
       palpation_v2) bench --env sb3_rlap/Palpation-v2 --seeds $(seeds 20) --algos $algos $torch $mode --eval-freq 1000 \
         --out $dir/$t ;;
-      inverted_pendulum) bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/$t ;;
+      inverted_pendulum) alone; bench $pendulum --seeds $(seeds 30) --algos $algos --audit-freq 1000 $mode --out $dir/$t ;;
       *) echo "no task $t" >&2; exit 2 ;;
     esac
   done
