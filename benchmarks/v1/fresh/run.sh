@@ -35,7 +35,7 @@ paper="--set planning=paper"
 auto="--set planning=auto --set trust_estimate=rank --audit-freq 1000"
 ddpg_auto="$auto --set trust_threshold=0.8 $ddpg_own"
 sac_auto="$auto --set trust_threshold=0.5 --set trust_unestimated=true"
-torch="--set planner_backend=torch"
+torch_flag="--set planner_backend=torch"
 v1=sb3_rlap/MOCartPole-v1
 pendulum="--env InvertedPendulum-v5 --hyperparams benchmarks/own_env/inverted_pendulum.yml --eval-freq 2500 --eval-episodes 10"
 # The base alone (no paper's RLAP-MOP, no RLAP settings) on the tasks in $base_alone, whose targets do not read the
@@ -45,9 +45,10 @@ alone() {
 }
 # One task at a time, baselines then candidate, the riskiest first, so that every finished task is a whole verdict.
 task() {  # task NAME: both sides of one task (or those SIDES names: base, candidate)
-  local t=$1 who mode algos dir torch=$torch
+  local t=$1 who mode algos dir torch
   if [ $t = critic_lr_500 ]; then critic_lr_500; return; fi
   for who in ${SIDES:-base candidate}; do
+    torch=$torch_flag  # per side: `alone` drops it for the base alone
     if [ $who = base ]; then mode=$paper algos="ddpg rlap_mop" dir=$out; else mode=$ddpg_auto algos=rlap_mop dir=$out/$candidate; fi
     case $t in
       cartpole_critic_lr_2.5e-5) bench --env $v1 --seeds $(seeds 30) --algos $algos $torch $mode --eval-freq 600 \
@@ -73,13 +74,13 @@ critic_lr_500() {
   local critic="--env $v1 --eval-freq 600 --critic-lr 2.5e-5"
   if [[ ${SIDES:-base candidate} == *base* ]]; then
     bench $critic --seeds $(seq -s ' ' 500 599) --algos ddpg --out $dir/$t
-    bench $critic --seeds $(seq -s ' ' 500 509) --algos rlap_mop $torch $paper --out $dir/paper_controls/$t
+    bench $critic --seeds $(seq -s ' ' 500 509) --algos rlap_mop $torch_flag $paper --out $dir/paper_controls/$t
   fi
   [[ ${SIDES:-base candidate} == *candidate* ]] || return 0
-  bench $critic --seeds $(seq -s ' ' 500 599) --algos rlap_mop $torch $ddpg_auto --out $dir/$candidate/$t
+  bench $critic --seeds $(seq -s ' ' 500 599) --algos rlap_mop $torch_flag $ddpg_auto --out $dir/$candidate/$t
   trusted=$(python benchmarks/v1/confirm/targets.py --trusted-seeds $dir/$candidate/$t)
   if [ -n "$trusted" ]; then
-    bench $critic --seeds $(printf '%s\n' $(seq 500 509) $trusted | sort -nu) --algos rlap_mop $torch $paper --out $dir/paper_controls/$t
+    bench $critic --seeds $(printf '%s\n' $(seq 500 509) $trusted | sort -nu) --algos rlap_mop $torch_flag $paper --out $dir/paper_controls/$t
   fi
 }
 for t in ${TASKS-$order}; do
@@ -95,7 +96,7 @@ for d in ${DIAGNOSE-}; do
     *) echo "no diagnosis setting ${d%%/*}" >&2; exit 2 ;;
   esac
   case ${d#*/} in
-    cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos rlap_mop $torch $setting --audit-freq 1000 \
+    cartpole_paper) bench --env $v1 --seeds $(seeds 30) --algos rlap_mop $torch_flag $setting --audit-freq 1000 \
       --eval-freq 600 --out $out/$d ;;
     *) echo "no diagnosis run defined for ${d#*/}" >&2; exit 2 ;;
   esac
