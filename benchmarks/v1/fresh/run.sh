@@ -88,11 +88,13 @@ for t in ${TASKS-$order}; do
 done
 # Other settings on the same seeds where a target failed, in benchmarks/v1/fresh/<setting>/<task> (a diagnosis: what
 # carries the failure; no choice is made from it):  TASKS= DIAGNOSE="guarded/cartpole_paper" bash ...
-#   guarded: planning="guarded"; imitation_off: the paper's mode without the imitation term (msd_coef=0)
+#   guarded: planning="guarded"; imitation_off: the paper's mode without the imitation term (msd_coef=0);
+#   paper: the paper's mode, with the audit on
 for d in ${DIAGNOSE-}; do
   case ${d%%/*} in
     guarded) setting="--set planning=guarded" ;;
     imitation_off) setting="--set planning=paper --set msd_coef=0" ;;
+    paper) setting="--set planning=paper" ;;
     *) echo "no diagnosis setting ${d%%/*}" >&2; exit 2 ;;
   esac
   case ${d#*/} in
