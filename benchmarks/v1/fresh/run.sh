@@ -86,7 +86,7 @@ critic_lr_500() {
 for t in ${TASKS-$order}; do
   task $t
 done
-# Other settings on the same seeds where a target failed, in benchmarks/v1/fresh/<setting>/<task> (a diagnosis: what
+# Other settings on the same seeds where a target failed, in <out>/<setting>/<task> (a diagnosis: what
 # carries the failure; no choice is made from it):  TASKS= DIAGNOSE="guarded/cartpole_paper" bash ...
 #   guarded: planning="guarded"; imitation_off: the paper's mode without the imitation term (msd_coef=0);
 #   paper: the paper's mode, with the audit on
