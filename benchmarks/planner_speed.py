@@ -214,6 +214,14 @@ def _train_without_imitation(model: Any, gradient_steps: int) -> None:
         model.current_msd_coef = msd_coef
 
 
+def _reward_step(model: Any, data: Any) -> None:
+    """The reward model's regression step alone (in training it shares the critic's backward pass)."""
+    loss = model._reward_model_loss(data)
+    model.reward_model.optimizer.zero_grad()
+    loss.backward()
+    model.reward_model.optimizer.step()
+
+
 def plan_table(repeats: int) -> dict[str, float]:
     """Milliseconds per plan and plan cost in DDPG steps, the DDPG step timed between the plans (the machine's
     speed drifts within minutes, so a unit measured before the plans would not be the plans' unit), and RLAP's
@@ -248,7 +256,7 @@ def plan_table(repeats: int) -> dict[str, float]:
     rlap.learn(3000)  # by then it holds H = 64 planned pairs
     rlap.policy.set_training_mode(True)
     minibatch = rlap.replay_buffer.sample(rlap.batch_size)
-    runs[REWARD_STEP] = lambda: [rlap._train_reward_model(minibatch) for _ in range(UNIT_STEPS)]
+    runs[REWARD_STEP] = lambda: [_reward_step(rlap, minibatch) for _ in range(UNIT_STEPS)]
     runs[GRADIENT_STEP] = functools.partial(rlap.train, UNIT_STEPS, rlap.batch_size)
     runs["no imitation"] = functools.partial(_train_without_imitation, rlap, UNIT_STEPS)
     for name in ("DDPG gradient steps", REWARD_STEP, GRADIENT_STEP, "no imitation"):

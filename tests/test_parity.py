@@ -72,7 +72,7 @@ def test_rlap_without_planning_or_imitation_is_sb3_bit_for_bit(case: str, reward
     kwargs = {**_base_kwargs(base), **extra}
     ours = cls("MlpPolicy", CARTPOLE, state_bounds=UNREACHED, msd_coef=0.0, planner_backend="torch", **kwargs)
     if reward_step == "removed":
-        ours._train_reward_model = lambda data: float("nan")
+        ours._reward_model_loss = lambda data: None
     theirs = base("MlpPolicy", CARTPOLE, **kwargs)
     _assert_bitwise_equal(_trained(ours), _trained(theirs))
     assert ours.total_planned_steps == 0

@@ -67,6 +67,7 @@ class RewardLearning(OffPolicyAlgorithm):
     # learner's own state is set here, in _init_reward_learning and _setup_reward_learning.
     policy: Any
     replay_buffer: VectorRewardReplayBuffer
+    critic: Any
     reward_model: RewardModel
     reward_key: str
     reward_dim: int | None
@@ -240,8 +241,9 @@ class RewardLearning(OffPolicyAlgorithm):
                 f"{advice} Warned once."
             )
 
-    def _train_reward_model(self, data: VectorRewardReplayBufferSamples) -> float:
-        """One regression step of the reward model on the (transformed) reward vectors of ``data``.
+    def _reward_model_loss(self, data: VectorRewardReplayBufferSamples) -> th.Tensor | None:
+        """The reward model's regression loss on the (transformed) reward vectors of ``data``, or ``None`` where
+        no row is finite.
 
         Rows whose reward vector is NaN or inf are left out (counted, warned once) rather than fitted.
         """
@@ -256,18 +258,40 @@ class RewardLearning(OffPolicyAlgorithm):
                     f"NaN or inf in info[{self.reward_key!r}]: those transitions are left out of the reward model's "
                     "fit (counted in rlap/nonfinite_reward_rows; warned once)",
                     RuntimeWarning,
-                    stacklevel=2,
+                    stacklevel=3,
                 )
             self.nonfinite_reward_rows += n_bad
             if n_bad == len(finite):
-                return float("nan")
+                return None
             targets, observations, actions = targets[finite], observations[finite], actions[finite]
-        loss = targets_of.loss(self.reward_model(observations, actions), targets)
-        value = checked("reward-model loss", loss)
-        self.reward_model.optimizer.zero_grad()
-        loss.backward()
+        return targets_of.loss(self.reward_model(observations, actions), targets)
+
+    def _critic_and_reward_step(
+        self, critic_loss: th.Tensor, data: VectorRewardReplayBufferSamples
+    ) -> tuple[float, float]:
+        """One optimizer step of the critic on ``critic_loss`` and one regression step of the reward model on the
+        same minibatch ``data``; both losses are checked before either step.
+
+        The two graphs share no tensor, so one backward pass through both gives each network exactly the gradients
+        of its own pass (bitwise: the base's critic trains as without the reward model), for one autograd run
+        instead of two.
+
+        :return: the critic's loss and the reward model's (NaN where no row of ``data`` has a finite reward)
+        """
+        critic_value = checked("critic loss", critic_loss)
+        reward_loss = self._reward_model_loss(data)
+        losses = [critic_loss]
+        self.critic.optimizer.zero_grad()
+        if reward_loss is not None:
+            reward_value = checked("reward-model loss", reward_loss)
+            losses.append(reward_loss)
+            self.reward_model.optimizer.zero_grad()
+        th.autograd.backward(losses)
+        self.critic.optimizer.step()
+        if reward_loss is None:
+            return critic_value, float("nan")
         self.reward_model.optimizer.step()
-        return value
+        return critic_value, reward_value
 
     def _count_blind(self, obs: th.Tensor) -> None:
         """At every ``PROBE_EVERY``-th call: count, per objective, the states at which the model's predictions for

@@ -21,7 +21,6 @@ from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPSACPolicy
 from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
-from sb3_rlap.rlap.losses import checked
 from sb3_rlap.rlap.rlap import RLAP
 
 
@@ -76,12 +75,9 @@ class SACUpdates(RLAP, SAC):
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = self.critic(data.observations, data.actions)
             critic_loss: th.Tensor = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
-            critic_losses.append(checked("critic loss", critic_loss))
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-
-            reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
+            critic_loss_value, reward_loss_value = self._critic_and_reward_step(critic_loss, data)  # type: ignore[arg-type]
+            critic_losses.append(critic_loss_value)
+            reward_losses.append(reward_loss_value)
 
             min_q_pi, _ = th.min(th.cat(self.critic(data.observations, actions_pi), dim=1), dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_q_pi).mean()

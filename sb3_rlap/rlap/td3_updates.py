@@ -13,7 +13,6 @@ from torch.nn import functional as F
 
 from sb3_rlap.common.policies import RLAPPolicy
 from sb3_rlap.rlap.batch_norm import batch_statistics_frozen, has_batch_statistics
-from sb3_rlap.rlap.losses import checked
 from sb3_rlap.rlap.rlap import RLAP
 
 
@@ -52,12 +51,9 @@ class TD3Updates(RLAP, TD3):
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = self.critic(data.observations, data.actions)
             critic_loss: th.Tensor = sum(F.mse_loss(q, target_q) for q in current_q)  # type: ignore[assignment]
-            critic_losses.append(checked("critic loss", critic_loss))
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-
-            reward_losses.append(self._train_reward_model(data))  # type: ignore[arg-type]
+            critic_loss_value, reward_loss_value = self._critic_and_reward_step(critic_loss, data)  # type: ignore[arg-type]
+            critic_losses.append(critic_loss_value)
+            reward_losses.append(reward_loss_value)
 
             if self._n_updates % self.policy_delay == 0:
                 # Actor: -Q plus lambda * MSD to the newest planned actions (paper eq. 12), with one
