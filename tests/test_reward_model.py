@@ -136,3 +136,39 @@ def test_a_fused_reward_optimizer_is_not_also_given_foreach():
     assert model.policy.reward_model.optimizer.defaults["fused"] is True
     assert not model.policy.reward_model.optimizer.defaults["foreach"]
     model.learn(150)  # the fused step runs (torch refuses fused together with foreach)
+
+
+def test_evaluations_at_fixed_states_equal_the_forward_pass_bit_for_bit():
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(policy_kwargs=dict(net_arch=[16])))
+    reward_model = model.policy.reward_model
+    generator = th.Generator().manual_seed(0)
+    obs = th.rand(50, 4, generator=generator).repeat_interleave(2, dim=0)
+    predict = reward_model.at_states(obs)
+    with th.no_grad():
+        for _ in range(3):  # each call overwrites the action columns of the same input
+            actions = th.rand(100, 1, generator=generator) * 2 - 1
+            assert th.equal(predict(actions), reward_model(obs, actions))
+
+
+def test_one_backward_pass_for_the_critic_and_the_reward_model_gives_each_its_own_gradients():
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(policy_kwargs=dict(net_arch=[16])))
+    model.learn(200)
+    twin = copy.deepcopy(model)
+    before = copy.deepcopy(model.policy.state_dict())
+    data = model.replay_buffer.sample(32)
+
+    def critic_loss(m: RLAP_MOP) -> th.Tensor:
+        return ((m.critic.q1_forward(data.observations, data.actions) - data.rewards) ** 2).mean()
+
+    losses = model._critic_and_reward_step(critic_loss(model), data)
+    # The same two steps one after the other, each with its own backward pass.
+    for network, loss in ((twin.critic, critic_loss(twin)), (twin.reward_model, twin._reward_model_loss(data))):
+        network.optimizer.zero_grad()
+        loss.backward()
+        network.optimizer.step()
+    assert np.isfinite(losses).all()
+    after, alone = model.policy.state_dict(), twin.policy.state_dict()
+    for name in after:
+        assert th.equal(after[name], alone[name]), name
+    for changed in ("critic.qf0.0.weight", "reward_model.net.0.weight"):  # both networks stepped
+        assert not th.equal(after[changed], before[changed])

@@ -22,7 +22,7 @@ and whose rewards seen before the first fit are all ``> 0`` (the paper's two tas
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch as th
@@ -143,6 +143,26 @@ class RewardModel(BaseModel):
         with th.set_grad_enabled(self.training):
             features = self.extract_features(obs, self.features_extractor)  # type: ignore[arg-type]
         return self.net(th.cat([features, actions], dim=1))
+
+    def at_states(self, obs: th.Tensor) -> Callable[[th.Tensor], th.Tensor]:
+        """``forward(obs, actions)`` as a function of ``actions``, for many evaluations at the same states ``obs``:
+        their features are extracted once into the network's input, whose action columns each call overwrites.
+        The input is the one ``forward`` builds, so the outputs are the same bit for bit. For evaluation: no
+        gradient reaches ``actions``."""
+        with th.set_grad_enabled(self.training):
+            features = self.extract_features(obs, self.features_extractor)  # type: ignore[arg-type]
+        n_features = features.shape[1]
+        inputs = features.new_empty(len(features), n_features + get_action_dim(self.action_space))
+        inputs[:, :n_features] = features
+        action_columns = inputs[:, n_features:]
+
+        def predict(actions: th.Tensor) -> th.Tensor:
+            if actions.dtype != inputs.dtype or actions.shape != action_columns.shape:
+                return self(obs, actions)  # forward's own promotion and checks
+            action_columns.copy_(actions)
+            return self.net(inputs)
+
+        return predict
 
     @th.no_grad()
     def update_statistics(self, rewards: np.ndarray) -> None:

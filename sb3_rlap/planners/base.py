@@ -7,6 +7,7 @@ tested on hand-written problems.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,11 +31,21 @@ class PlanningModel:
     :param to_rewards: maps ``predict_rewards`` outputs back to reward space (identity for raw fits,
         ``exp`` for log fits); used where objectives are added or normalised
     :param q_value: ``(N, obs_dim), (N, d) -> (N,)``: the critic
+    :param predict_rewards_at: optional, ``obs (N, obs_dim) -> (actions (N, d) -> (N, m))``: ``predict_rewards`` at
+        fixed states for repeated calls, its state-only work done once, equal bit for bit (see :meth:`at_states`)
     """
 
     predict_rewards: PairFunction
     to_rewards: Callable[[th.Tensor], th.Tensor]
     q_value: PairFunction
+    predict_rewards_at: Callable[[th.Tensor], Callable[[th.Tensor], th.Tensor]] | None = None
+
+    def at_states(self, obs: th.Tensor) -> Callable[[th.Tensor], th.Tensor]:
+        """``predict_rewards(obs, actions)`` as a function of ``actions``, for a search that evaluates many
+        populations at the same flat states ``obs`` (``predict_rewards_at``'s where given)."""
+        if self.predict_rewards_at is None:
+            return functools.partial(self.predict_rewards, obs)
+        return self.predict_rewards_at(obs)
 
 
 @dataclass
@@ -210,6 +221,10 @@ class SingleObjectivePlanner(Planner):
 
     def fitness(self, obs: th.Tensor, actions: th.Tensor, model: PlanningModel) -> th.Tensor:
         """Weighted reward sum for flat ``(N, obs_dim), (N, d)`` pairs, shape ``(N,)``."""
-        rewards = model.to_rewards(model.predict_rewards(obs, actions))
+        return self.weighted_sum(model.predict_rewards(obs, actions), model)
+
+    def weighted_sum(self, outputs: th.Tensor, model: PlanningModel) -> th.Tensor:
+        """:meth:`fitness` of the reward model's outputs ``(N, m)``."""
+        rewards = model.to_rewards(outputs)
         weights = th.as_tensor(self.objective_weights, dtype=rewards.dtype, device=rewards.device)
         return (rewards * weights).sum(dim=-1)

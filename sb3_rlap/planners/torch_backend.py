@@ -405,18 +405,18 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
         with th.inference_mode():
             population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
             batch, pop, dim = population.shape
-            flat_obs = obs.repeat_interleave(pop, dim=0)
+            predict = model.at_states(obs.repeat_interleave(pop, dim=0))
             objectives = self.planning_objectives
             select: th.Tensor | None = None
 
             def evaluate(actions: th.Tensor) -> th.Tensor:
                 # (B, P, d) -> planning objectives (B, k, P), one forward pass for the whole batch
-                out = model.predict_rewards(flat_obs, actions.reshape(batch * pop, dim))
+                out = predict(actions.reshape(batch * pop, dim))
                 if select is not None:
                     out = out.index_select(1, select)
                 return out.reshape(batch, pop, -1).transpose(1, 2)
 
-            raw = model.predict_rewards(flat_obs, population.reshape(batch * pop, dim))
+            raw = predict(population.reshape(batch * pop, dim))
             if objectives != list(range(raw.shape[1])):
                 select = th.as_tensor(objectives, device=raw.device)
                 raw = raw.index_select(1, select)
@@ -485,11 +485,11 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
         with th.inference_mode():
             population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
             batch, pop, dim = population.shape
-            flat_obs = obs.repeat_interleave(pop, dim=0)
+            predict = model.at_states(obs.repeat_interleave(pop, dim=0))
             half, one, two = (obs.new_tensor(c, dtype=th.float32) for c in (0.5, 1.0, 2.0))
 
             def evaluate(actions: th.Tensor) -> th.Tensor:
-                return self.fitness(flat_obs, actions.reshape(batch * pop, dim), model).reshape(batch, pop)
+                return self.weighted_sum(predict(actions.reshape(batch * pop, dim)), model).reshape(batch, pop)
 
             fitness, index = evaluate(population).sort(dim=1, descending=True)
             population = th.gather(population, 1, index.unsqueeze(-1).expand(batch, pop, dim))

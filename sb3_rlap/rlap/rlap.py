@@ -393,6 +393,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             predict_rewards=self.reward_model,
             to_rewards=lambda values: self.targets().untransform(values),
             q_value=self._critic_value,
+            predict_rewards_at=self.reward_model.at_states,
         )
         self._imitated_fraction = []
 
