@@ -6,7 +6,8 @@ is off: on a continuous box duplicates are rare and pymoo's check costs a large 
 
 Per-call set-up kept small, without changing a single random draw or result: ``minimize`` runs
 the freshly built algorithm itself (``copy_algorithm=False``: its default deep copy of a fresh
-object costs time and changes nothing), and the "optimum" pymoo recomputes after every generation
+object costs time and changes nothing), without the progress output that pymoo deep-copies at every run and
+prints only with ``verbose=True`` (``output=None``), and the "optimum" pymoo recomputes after every generation
 (a non-dominated filter of the population, used only by ``result()`` under an ``n_gen``
 termination) is computed once, after the last generation, and only where it is used (the GA's).
 """
@@ -162,7 +163,7 @@ class PymooNSGA2Planner(_OneRunPerState, MultiObjectivePlanner):
         else:
             # pymoo counts the evaluated initial population as the first generation.
             sampling, n_gen = initial[index], n_offspring + 1
-        algorithm = _NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+        algorithm = _NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False, output=None)
         termination = ("n_gen", n_gen)
         result = minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
         population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=state.device).unsqueeze(0)
@@ -233,7 +234,7 @@ class PymooGAPlanner(_OneRunPerState, SingleObjectivePlanner):
                 n_gen = self.n_generations
             else:
                 sampling, n_gen = initial[i], n_offspring + 1  # the evaluated initial population is pymoo's first
-            algorithm = _GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False)
+            algorithm = _GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False, output=None)
             minimize(problem, algorithm, ("n_gen", n_gen), copy_algorithm=False, seed=_seed(rng), verbose=False)
             actions.append(np.asarray(_best(algorithm), dtype=np.float32).reshape(self.action_dim))
             # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
