@@ -23,11 +23,11 @@ ENV = "sb3_rlap/MOCartPole-v1"
 SMALL = dict(policy_kwargs=dict(net_arch=[50]), learning_starts=200, batch_size=64, buffer_size=6000)
 CASES = {
     "ddpg": (DDPGBaseline, dict(actor_learning_rate=1e-4)),
-    "rlap_sop_pymoo": (RLAP_SOP, dict(actor_learning_rate=1e-4, n_generations=5)),
-    "rlap_mop_pymoo": (RLAP_MOP, dict(actor_learning_rate=1e-4, n_generations=5)),
-    "rlap_mop_torch": (RLAP_MOP, dict(actor_learning_rate=1e-4, planner_backend="torch")),
-    "rlap_mop_td3": (RLAP_MOP_TD3, dict(planner_backend="torch")),
-    "rlap_mop_sac": (RLAP_MOP_SAC, dict(planner_backend="torch")),
+    "rlap_sop_pymoo": (RLAP_SOP, dict(actor_learning_rate=1e-4, planner_kwargs=dict(n_generations=5))),
+    "rlap_mop_pymoo": (RLAP_MOP, dict(actor_learning_rate=1e-4, planner_kwargs=dict(n_generations=5))),
+    "rlap_mop_torch": (RLAP_MOP, dict(actor_learning_rate=1e-4, planner="torch")),
+    "rlap_mop_td3": (RLAP_MOP_TD3, dict(planner="torch")),
+    "rlap_mop_sac": (RLAP_MOP_SAC, dict(planner="torch")),
 }
 
 

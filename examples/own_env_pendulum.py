@@ -52,10 +52,9 @@ def main() -> None:
         model = RLAP_MOP(
             "MlpPolicy",
             env,
-            primary_objective=args.primary,
-            planning_objectives=args.planning_objectives,
+            planner="torch",
+            planner_kwargs=dict(primary_objective=args.primary, planning_objectives=args.planning_objectives),
             action_noise=noise,
-            planner_backend="torch",
             seed=args.seed,
             tensorboard_log=args.out,
         )

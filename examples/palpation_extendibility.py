@@ -48,7 +48,7 @@ import sb3_rlap  # noqa: F401  (registers the envs)
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.envs.palpation import MOPalpationEnv
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
-from sb3_rlap.planners import PLANNER_BACKENDS
+from sb3_rlap.planners import PLANNER_NAMES
 
 DEFAULT_ENV_ID = "sb3_rlap/Palpation-v1"
 TRAIN_D_BEGIN_MM = 15.0
@@ -81,12 +81,12 @@ class ProgressCallback(BaseCallback):
         return True
 
 
-def build_model(env_id: str, seed: int, planner_backend: str) -> tuple[RLAP_MOP, int]:
+def build_model(env_id: str, seed: int, planner: str) -> tuple[RLAP_MOP, int]:
     """RLAP-MOP with the ``env_id`` entry of ``rlap_mop.yml`` on the 15 mm task; returns it and ``n_timesteps``."""
     hyperparams = load_hyperparams("rlap_mop", env_id)
     env = gym.make(env_id, d_begin=TRAIN_D_BEGIN_MM / 1e3)
     kwargs, extra = model_kwargs(hyperparams, env.action_space.shape[0])  # type: ignore[index]
-    model = RLAP_MOP(extra["policy"], env, seed=seed, planner_backend=planner_backend, **kwargs)
+    model = RLAP_MOP(extra["policy"], env, seed=seed, planner=planner, **kwargs)
     return model, int(extra["n_timesteps"])
 
 
@@ -287,7 +287,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--model-out", default=None, help="where to save the trained model (default OUT/model.zip; 'none': don't)"
     )
-    parser.add_argument("--planner-backend", default="pymoo", choices=PLANNER_BACKENDS, help="planner (default pymoo)")
+    parser.add_argument("--planner", default="pymoo", choices=PLANNER_NAMES, help="planner (default pymoo)")
     parser.add_argument(
         "--distances", type=float, nargs="+", default=list(EVAL_DISTANCES_MM), help="d_begin values in mm"
     )
@@ -302,16 +302,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     start = time.perf_counter()
     if args.model is not None:
         print(f"Loading {args.model}")
-        model = RLAP_MOP.load(args.model, planner_backend=args.planner_backend, device="cpu")
+        model = RLAP_MOP.load(args.model, planner=args.planner, device="cpu")
         timesteps, train_seconds = int(model.num_timesteps), None
         args.seed = model.seed
     else:
-        model, default_timesteps = build_model(args.env, args.seed, args.planner_backend)
+        model, default_timesteps = build_model(args.env, args.seed, args.planner)
         timesteps = default_timesteps if args.timesteps is None else args.timesteps
         print(
             f"Training RLAP-MOP on {args.env} (d_begin = {TRAIN_D_BEGIN_MM:g} mm) for {timesteps} steps, seed "
             f"{args.seed}: actor lr {model.actor_lr_schedule(1.0):g}, critic lr {model.lr_schedule(1.0):g}, lambda_c "
-            f"{model.msd_coef_growth:g}, N = {model.population_size}, planning objectives {model.planning_objectives}",
+            f"{model.msd_coef_growth:g}, N = {model.planner.population_size}, planning objectives {model.planner.planning_objectives}",
             flush=True,
         )
         model.learn(timesteps, callback=ProgressCallback(max(timesteps // 10, 1)))
@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.model:
         source += f", loaded from {args.model}"
     header = (
-        f"RLAP-MOP trained on {args.env} from 15 mm ({source}, planner {args.planner_backend}); deterministic policy "
+        f"RLAP-MOP trained on {args.env} from 15 mm ({source}, planner {args.planner}); deterministic policy "
         f"with and without planning at inference, {args.episodes} episodes per cell (env seeds "
         f"{EVAL_SEED_OFFSET}..{EVAL_SEED_OFFSET + args.episodes - 1}, the same for both modes)."
     )
@@ -355,7 +355,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "timesteps": timesteps,
         "seed": args.seed,
         "model": args.model,
-        "planner_backend": args.planner_backend,
+        "planner": args.planner,
         "episodes": args.episodes,
         "eval_seeds": [EVAL_SEED_OFFSET + i for i in range(args.episodes)],
         "er_gamma": ER_GAMMA,

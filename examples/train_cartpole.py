@@ -9,7 +9,7 @@ SR the share of episodes that last 200 steps.
 
     python examples/train_cartpole.py                      # RLAP-MOP, 6000 steps, seed 0
     python examples/train_cartpole.py --algo ddpg          # the paper's DDPG baseline
-    python examples/train_cartpole.py --planner-backend torch --timesteps 20000
+    python examples/train_cartpole.py --planner torch --timesteps 20000
     python examples/train_cartpole.py --env sb3_rlap/MOCartPole-v0     # the first reconstruction
 """
 
@@ -36,15 +36,15 @@ def main() -> None:
     parser.add_argument("--algo", default="rlap_mop", choices=sorted(algorithms()))
     parser.add_argument("--timesteps", type=int, default=None, help="default: the paper's 6000")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--planner-backend", default=None, help="pymoo (default) or torch")
+    parser.add_argument("--planner", default=None, help="pymoo (default) or torch")
     parser.add_argument("--out", default="runs", help="folder for the TensorBoard logs and the saved model")
     parser.add_argument("--eval-episodes", type=int, default=20)
     args = parser.parse_args()
     th.set_num_threads(1)  # the networks are tiny: threads cost more than they give
 
     kwargs, extra = model_kwargs(load_hyperparams(args.algo, args.env), action_dim=1)
-    if args.planner_backend is not None and args.algo != "ddpg":
-        kwargs["planner_backend"] = args.planner_backend
+    if args.planner is not None and args.algo != "ddpg":
+        kwargs["planner"] = args.planner
     model = algorithms()[args.algo](
         extra["policy"], args.env, seed=args.seed, tensorboard_log=os.path.join(args.out, "tensorboard"), **kwargs
     )

@@ -12,14 +12,30 @@ th.set_num_threads(1)
 CARTPOLE = "sb3_rlap/MOCartPole-v0"
 
 
+#: The planner's settings, which tiny_kwargs takes as overrides and passes in planner_kwargs.
+PLANNER_KEYS = (
+    "population_size",
+    "n_generations",
+    "n_candidates",
+    "selection",
+    "planning_objectives",
+    "primary_objective",
+    "objective_weights",
+    "warm_generations",
+)
+
+
 def tiny_kwargs(**overrides):
-    """Constructor arguments for a fast run that still plans often on the cart-pole."""
+    """Constructor arguments for a fast run that still plans often on the cart-pole (the planner's settings among
+    ``overrides`` go into ``planner_kwargs``)."""
+    planner_kwargs = dict(population_size=8, n_generations=3)
+    planner_kwargs.update((key, overrides.pop(key)) for key in PLANNER_KEYS if key in overrides)
+    planner_kwargs.update(overrides.pop("planner_kwargs", {}))
     kwargs = dict(
         learning_starts=50,
         batch_size=32,
         buffer_size=2000,
-        population_size=8,
-        n_generations=3,
+        planner_kwargs=planner_kwargs,
         planned_batch_size=16,
         msd_coef_growth=0.05,
         action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
@@ -34,7 +50,7 @@ def tiny_kwargs(**overrides):
 
 
 #: The arguments of tiny_kwargs that only RLAP takes.
-RLAP_ONLY = ("population_size", "n_generations", "planned_batch_size", "msd_coef_growth", "planning")
+RLAP_ONLY = ("planner_kwargs", "planned_batch_size", "msd_coef_growth", "planning")
 
 
 def tiny_base_kwargs(**overrides):

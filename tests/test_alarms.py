@@ -136,7 +136,7 @@ def test_an_unfitted_objective_is_warned_in_training_at_the_users_line(monkeypat
     monkeypatch.setattr(reward_learning, "UNFITTED_UPDATES", 300)
     monkeypatch.setattr(reward_learning, "UNFITTED_ROWS", 150)
     env = NoiseObjective(gym.make(CARTPOLE))
-    model = RLAP_MOP("MlpPolicy", env, planning_objectives=[1], planner_backend="torch", **tiny_kwargs())
+    model = RLAP_MOP("MlpPolicy", env, planning_objectives=[1], planner="torch", **tiny_kwargs())
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         model.learn(1000)
@@ -149,7 +149,7 @@ def test_an_unfitted_objective_is_warned_in_training_at_the_users_line(monkeypat
 
 def test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs() -> None:
     # danger_fraction 0.05: nearly every state is in danger.
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **tiny_kwargs(danger_fraction=0.05))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs(danger_fraction=0.05))
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         model.learn(1100, log_interval=1)
@@ -166,7 +166,7 @@ def test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs() -> None:
 
 def test_the_planned_share_alarm_prices_warm_started_searches_at_their_measured_cost() -> None:
     kwargs = tiny_kwargs(danger_fraction=0.05, warm_generations=2)
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **kwargs)
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **kwargs)
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         model.learn(1100, log_interval=1)
@@ -177,7 +177,7 @@ def test_the_planned_share_alarm_prices_warm_started_searches_at_their_measured_
 
 
 def test_a_planned_share_below_the_alarm_is_not_warned() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **tiny_kwargs(danger_fraction=0.9))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs(danger_fraction=0.9))
     with warnings.catch_warnings():
         warnings.filterwarnings("error", message=PLANNED_SHARE)
         model.learn(1100, log_interval=1)
@@ -201,7 +201,7 @@ def test_the_planned_share_is_judged_over_at_least_the_stated_steps() -> None:
     assert window(800, 100, rejected=100) == [] and window(400, 50, rejected=40) == []  # 24 % of 1200 steps
     (message,) = window(1000, 200, rejected=100)  # rejected plans were searched too: 30 %
     assert "RLAP planned at 30% of the last 1000 steps" in message
-    assert "23.9 DDPG steps with the pymoo planner" in message and "planner_backend='torch'" in message
+    assert "23.9 DDPG steps with the pymoo planner" in message and "planner='torch'" in message
 
 
 def test_objective_conflict_tells_agreeing_objectives_from_a_trade_off() -> None:
@@ -236,7 +236,7 @@ class _Windows(KVWriter):
 
 @pytest.mark.parametrize("cls", [RLAP_MOP, RLAP_SOP])
 def test_objective_conflict_is_logged_where_a_front_is(cls) -> None:
-    model = cls("MlpPolicy", CARTPOLE, planner_backend="torch", **tiny_kwargs())
+    model = cls("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs())
     windows = _Windows()
     model.set_logger(Logger(None, [windows]))
     model.learn(300, log_interval=1)

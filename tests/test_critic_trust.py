@@ -171,7 +171,7 @@ class FixedPlanner(MultiObjectivePlanner):
 
 @pytest.mark.parametrize("planning", ["guarded", "paper"])
 def test_predict_with_planning_follows_the_models_guards(planning: str) -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning=planning, planner_class=FixedPlanner))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning=planning, planner=FixedPlanner))
     rng = np.random.default_rng(0)
     obs = np.column_stack([rng.choice([-1, 1], 64) * 0.27, rng.normal(0, 0.2, (64, 3))]).astype(np.float32)
     assert model.danger_region(obs).all()

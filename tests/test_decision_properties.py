@@ -65,7 +65,7 @@ class Recording(gym.Wrapper):
 
 def test_a_plan_outside_the_box_is_clipped_before_the_env_and_the_buffer() -> None:
     env = Recording(gym.make(CARTPOLE))  # actions in [-1, 1]; the planner says 5.0
-    model = RLAP_MOP("MlpPolicy", env, planner_class=FixedPlanner, **tiny_kwargs())
+    model = RLAP_MOP("MlpPolicy", env, planner=FixedPlanner, **tiny_kwargs())
     model.learn(400)
     assert model.total_planned_steps > 0
     sent, stored = np.array(env.sent), model.replay_buffer.actions[: model.replay_buffer.size()]
@@ -125,7 +125,7 @@ def _model(case: dict) -> RLAP_MOP:
         envs,
         reward_dim=2,
         state_bounds=case["bounds"],
-        planner_class=FixedPlanner,
+        planner=FixedPlanner,
         planning=case["planning"],
         trust_region=case["trust_region"],
         learning_starts=0,

@@ -44,7 +44,7 @@ def test_ddpg_baseline_is_sb3_ddpg_bit_for_bit(n_steps: int) -> None:
 
 @pytest.mark.parametrize("cls", [RLAP_MOP_TD3, RLAP_MOP_SAC])
 def test_td3_and_sac_variants_learn_plan_and_round_trip(cls, tmp_path) -> None:
-    kwargs = tiny_kwargs(planner_backend="torch")
+    kwargs = tiny_kwargs(planner="torch")
     if cls is RLAP_MOP_SAC:
         del kwargs["action_noise"]
     model = cls("MlpPolicy", CARTPOLE, **kwargs)
@@ -75,8 +75,8 @@ def test_planning_at_inference_leaves_training_bit_for_bit(backend: str) -> None
             self.model.predict(DANGER, deterministic=True, plan=True)
             return True
 
-    plain = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend=backend)).learn(250)
-    interleaved = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend=backend))
+    plain = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner=backend)).learn(250)
+    interleaved = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner=backend))
     interleaved.learn(250, callback=PlanEveryStep())
     assert interleaved.total_planned_steps == plain.total_planned_steps > 0
     _assert_same(_parameters(plain), _parameters(interleaved))
@@ -213,10 +213,10 @@ def test_planner_class_replaces_the_backend() -> None:
         (RLAP_SOP, CentreSOP),
         (RLAP_MOP, functools.partial(CentreMOP)),  # a factory is built the same way
     ):
-        model = cls("MlpPolicy", CARTPOLE, planner_class=planner_class, **tiny_kwargs()).learn(200)
+        model = cls("MlpPolicy", CARTPOLE, planner=planner_class, **tiny_kwargs()).learn(200)
         assert type(model.planner) in (CentreMOP, CentreSOP) and model.total_planned_steps > 0
         assert not model.planned_pairs.pairs()[1].any()  # every stored plan is the planner's zero action
     with pytest.raises(TypeError, match=r"must build a sb3_rlap\.planners\.Planner"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, planner_class=lambda **arguments: object(), **tiny_kwargs())
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner=lambda **arguments: object(), **tiny_kwargs())
     with pytest.raises(TypeError, match="planner_class must be"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, planner_class="torch", **tiny_kwargs())
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs())

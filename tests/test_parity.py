@@ -70,7 +70,7 @@ CASES = {
 def test_rlap_without_planning_or_imitation_is_sb3_bit_for_bit(case: str, reward_step: str) -> None:
     cls, base, extra = CASES[case]
     kwargs = {**_base_kwargs(base), **extra}
-    ours = cls("MlpPolicy", CARTPOLE, state_bounds=UNREACHED, msd_coef=0.0, planner_backend="torch", **kwargs)
+    ours = cls("MlpPolicy", CARTPOLE, state_bounds=UNREACHED, msd_coef=0.0, planner="torch", **kwargs)
     if reward_step == "removed":
         ours._reward_model_loss = lambda data: None
     theirs = base("MlpPolicy", CARTPOLE, **kwargs)
@@ -96,7 +96,7 @@ def test_parity_holds_with_several_envs_and_gradient_steps(case: str, scale: str
     settings = dict(SCALE[scale])
     n_envs = settings.pop("n_envs", 1)
     runs = []
-    for algorithm, more in ((cls, dict(state_bounds=UNREACHED, msd_coef=0.0, planner_backend="torch")), (base, {})):
+    for algorithm, more in ((cls, dict(state_bounds=UNREACHED, msd_coef=0.0, planner="torch")), (base, {})):
         env = make_vec_env(CARTPOLE, n_envs=n_envs, seed=0)
         runs.append(algorithm("MlpPolicy", env, **_base_kwargs(base), **extra, **settings, **more))
     ours, theirs = runs
@@ -117,7 +117,7 @@ def test_plans_neither_executed_nor_imitated_leave_td3_bit_for_bit() -> None:
         CARTPOLE,
         execute_plans=False,
         msd_coef=0.0,
-        planner_backend="torch",
+        planner="torch",
         population_size=8,
         n_generations=2,
         **_base_kwargs(TD3),
@@ -130,7 +130,7 @@ def test_plans_neither_executed_nor_imitated_leave_td3_bit_for_bit() -> None:
 def test_the_parity_tests_can_fail() -> None:
     """With imitation on, the same run is no longer SB3's: the comparison above sees a change to the networks."""
     ours = RLAP_MOP_TD3(
-        "MlpPolicy", CARTPOLE, planner_backend="torch", population_size=8, n_generations=2, **_base_kwargs(TD3)
+        "MlpPolicy", CARTPOLE, planner="torch", population_size=8, n_generations=2, **_base_kwargs(TD3)
     )
     theirs = TD3("MlpPolicy", CARTPOLE, **_base_kwargs(TD3))
     with pytest.raises(AssertionError, match="differ from SB3's"):

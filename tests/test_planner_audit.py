@@ -10,7 +10,7 @@ from sb3_rlap import RLAP_MOP, PlannerAuditCallback
 from sb3_rlap.rlap.planner_audit import copy_env, summarize
 
 ENV = "sb3_rlap/MOCartPole-v1"
-SMALL = dict(planner_backend="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
+SMALL = dict(planner="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
 
 
 def audited_model(horizon: int) -> tuple[RLAP_MOP, PlannerAuditCallback]:
@@ -175,7 +175,7 @@ def zoo_model(tmp_path, **hyperparams) -> RLAP_MOP:
     from sb3_rlap.experiments.zoo import default_config_file, register_with_rl_zoo3
 
     register_with_rl_zoo3()
-    small = dict(learning_starts=100, population_size=8, n_generations=2, planner_backend="torch")
+    small = dict(learning_starts=100, population_size=8, n_generations=2, planner="torch")
     experiment = ExperimentManager(
         argparse.Namespace(),
         "rlap_mop",

@@ -55,7 +55,7 @@ def test_rlap_sop_on_td3_is_one_entry() -> None:
 
 
 def test_rlap_sop_on_td3_learns_plans_and_round_trips(tmp_path) -> None:
-    model = RLAP_SOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend="torch"))
+    model = RLAP_SOP_TD3("MlpPolicy", CARTPOLE, **tiny_kwargs(planner="torch"))
     model.learn(300)
     assert model.total_planned_steps > 0 and len(model.planned_pairs) > 0
     assert model.logger.name_to_value.get("rlap/msd_loss", 0.0) > 0  # the imitation term took part

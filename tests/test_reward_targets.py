@@ -65,7 +65,7 @@ def test_default_fits_mountaincar_fuel_cost() -> None:
     env = mo_gymnasium.make("mo-mountaincarcontinuous-v0")
     noise = NormalActionNoise(np.zeros(1), 0.5 * np.ones(1))  # mountain-car needs exploring pushes
     kwargs = tiny_kwargs(learning_starts=100, action_noise=noise, policy_kwargs=dict(net_arch=[64, 64]))
-    model = RLAP_MOP("MlpPolicy", env, state_bounds=MOUNTAINCAR_BOUNDS, planner_backend="torch", **kwargs)
+    model = RLAP_MOP("MlpPolicy", env, state_bounds=MOUNTAINCAR_BOUNDS, planner="torch", **kwargs)
     model.learn(1500)
     assert model.reward_targets == ["standardize", "standardize"]  # both objectives are <= 0
     states = np.array([[-0.5, 0.0], [-1.0, 0.02], [0.4, -0.03], [-0.2, 0.05]], dtype=np.float32)
@@ -80,7 +80,7 @@ def test_default_fits_mountaincar_fuel_cost() -> None:
 def test_mixed_signs_and_scales_are_both_fitted(tmp_path) -> None:
     noise = NormalActionNoise(np.zeros(1), 0.5 * np.ones(1))
     kwargs = tiny_kwargs(action_noise=noise, policy_kwargs=dict(net_arch=[64, 64]))
-    model = RLAP_MOP("MlpPolicy", TwoScalesEnv(), planner_backend="torch", **kwargs)
+    model = RLAP_MOP("MlpPolicy", TwoScalesEnv(), planner="torch", **kwargs)
     model.learn(1500)
     assert model.reward_targets == ["standardize", "standardize"]
     states = np.random.default_rng(0).uniform(-1, 1, size=(10, 2)).astype(np.float32)
@@ -123,19 +123,19 @@ def test_log_that_cannot_represent_a_reward_is_an_error_or_a_warning() -> None:
         RLAP_MOP("MlpPolicy", env, state_bounds=MOUNTAINCAR_BOUNDS, reward_transform="log")
     with pytest.raises(ValueError, match="reward_transform has 3 entries"):
         RLAP_MOP("MlpPolicy", CARTPOLE, reward_transform=["log", "log", "none"])
-    model = RLAP_MOP("MlpPolicy", TwoScalesEnv(), reward_transform="log", planner_backend="torch", **tiny_kwargs())
+    model = RLAP_MOP("MlpPolicy", TwoScalesEnv(), reward_transform="log", planner="torch", **tiny_kwargs())
     with pytest.warns(RuntimeWarning, match=r"objective 0 is fitted as log r, but .* rewards <= 0") as record:
         model.learn(200)
     assert sum("is fitted as log r" in str(w.message) for w in record) == 2  # once per objective
 
 
 def test_blind_model_is_caught_and_a_good_one_is_not() -> None:
-    good = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **tiny_kwargs())
+    good = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs())
     with warnings.catch_warnings():
         warnings.filterwarnings("error", message=".*blind.*")
         good.learn(400)
     assert good.total_planned_steps > 0 and not good.blind_warned
-    blind = RLAP_MOP("MlpPolicy", CARTPOLE, planner_backend="torch", **tiny_kwargs())
+    blind = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs())
     blind.learn(100)
     first = blind.reward_model.net[0]
     with th.no_grad():

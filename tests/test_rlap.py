@@ -239,7 +239,7 @@ def test_the_front_size_counts_the_states_it_is_divided_by_under_the_guard():
     model.learn(600, log_interval=1)
     planned = [row for row in windows.rows if "rlap/pareto_size" in row]
     assert any(row.get("rlap/plan_rejected_fraction", 0) > 0 for row in planned)  # the guard rejected some
-    assert all(1 <= row["rlap/pareto_size"] <= model.population_size for row in planned)
+    assert all(1 <= row["rlap/pareto_size"] <= model.planner.population_size for row in planned)
     assert all(row["rlap/front_spread"] >= 0 for row in planned)
 
 

@@ -230,7 +230,7 @@ def test_set_env_to_a_new_env_with_the_same_spaces():
 def test_same_seed_same_actions_and_parameters(algo, backend):
     runs = []
     for _ in range(2):
-        model = algo("MlpPolicy", CARTPOLE, **tiny_kwargs(seed=3, planner_backend=backend))
+        model = algo("MlpPolicy", CARTPOLE, **tiny_kwargs(seed=3, planner=backend))
         model.learn(250)
         obs = np.array([[0.27, 0.1, 0.0, 0.0], [0.0, 0.0, 0.7, 0.0]], dtype=np.float32)
         assert model.total_planned_steps > 0

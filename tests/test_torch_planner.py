@@ -376,7 +376,7 @@ def test_learn_with_the_torch_backend_plans_several_envs_per_call():
 
     from tests.conftest import CARTPOLE, tiny_kwargs
 
-    model = rlap.RLAP_MOP("MlpPolicy", make_vec_env(CARTPOLE, n_envs=4, seed=0), **tiny_kwargs(planner_backend="torch"))
+    model = rlap.RLAP_MOP("MlpPolicy", make_vec_env(CARTPOLE, n_envs=4, seed=0), **tiny_kwargs(planner="torch"))
     calls = []
     plan = model.planner.plan
 

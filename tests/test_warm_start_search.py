@@ -126,8 +126,8 @@ def test_a_planner_without_resume_is_not_resumable():
     with pytest.raises(NotImplementedError, match="cannot resume"):
         centre.resume(STATES, Counted().model, np.random.default_rng(0), th.zeros(3, POP, 1), 1)
     with pytest.raises(ValueError, match="cannot resume one"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, planner_class=Centre, **tiny_kwargs(warm_generations=2))
-    RLAP_MOP("MlpPolicy", CARTPOLE, planner_class=Centre, **tiny_kwargs())  # fresh searches need no resume
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner=Centre, **tiny_kwargs(warm_generations=2))
+    RLAP_MOP("MlpPolicy", CARTPOLE, planner=Centre, **tiny_kwargs())  # fresh searches need no resume
 
 
 # ------------------------------------------------------------------------------------------ the search memory
@@ -174,7 +174,7 @@ def test_warm_generations_is_checked_before_anything_is_built(value):
 @pytest.mark.parametrize("algo, backend", [(RLAP_MOP, "torch"), (RLAP_MOP, "pymoo"), (RLAP_SOP, "torch")])
 def test_training_resumes_exactly_the_envs_planned_at_the_previous_step(algo, backend):
     env = make_vec_env(CARTPOLE, n_envs=2, seed=0)
-    model = algo("MlpPolicy", env, **tiny_kwargs(planner_backend=backend, warm_generations=1))
+    model = algo("MlpPolicy", env, **tiny_kwargs(planner=backend, warm_generations=1))
     memory = model.search_memory
     searched: dict[int, set[int]] = {}  # step (num_timesteps as it begins) -> envs searched
     resumed: dict[int, set[int]] = {}
@@ -202,7 +202,7 @@ def test_training_resumes_exactly_the_envs_planned_at_the_previous_step(algo, ba
 
 
 def test_the_populations_are_saved_and_loaded_with_the_model(tmp_path):
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend="torch", warm_generations=2))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner="torch", warm_generations=2))
     model.learn(200)
     for _ in range(300):  # train on until the last step was planned (and went on), so that a population is kept
         if model.search_memory.populations:
@@ -230,7 +230,7 @@ def test_without_warm_generations_training_is_todays(monkeypatch):
     """``warm_generations=None``: the planner is called as before the memory existed, nothing is kept."""
 
     def train(bypass: bool) -> tuple[th.Tensor, int]:
-        model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner_backend="torch"))
+        model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner="torch"))
         if bypass:
             # The call the decision module made before warm-started searches: straight to the planner.
             model.search_memory.plan = lambda p, obs, m, rng, warm, envs, generations: p.plan(obs, m, rng, warm)

@@ -305,9 +305,9 @@ def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
         }
         model = cls("MlpPolicy", CARTPOLE, buffer_size=100, device="cpu", **sampled)
         if algo.startswith("rlap_mop"):
-            assert 1 <= model.n_candidates <= model.population_size
+            assert 1 <= model.n_candidates <= model.planner.population_size
         if algo != "ddpg":
-            assert model.population_size == sampled["population_size"]
+            assert model.planner.population_size == sampled["population_size"]
         assert model.actor_learning_rate == sampled["actor_learning_rate"]
         study.tell(trial, 0.0)
 

@@ -23,7 +23,6 @@ class RewardModelPolicy(BasePolicy):
 
     :param reward_dim: number of objectives ``m``
     :param reward_net_arch: hidden layers of the reward model (default: the critic's, as in the paper)
-    :param reward_learning_rate: learning rate of the reward model's optimizer
     :param reward_optimizer_class: its optimizer (default Adam, the paper's)
     :param reward_optimizer_kwargs: extra arguments of that optimizer
     """
@@ -39,7 +38,6 @@ class RewardModelPolicy(BasePolicy):
         *args: Any,
         reward_dim: int = 1,
         reward_net_arch: list[int] | None = None,
-        reward_learning_rate: float = 1e-3,
         reward_optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         reward_optimizer_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
@@ -47,7 +45,6 @@ class RewardModelPolicy(BasePolicy):
         # Read by _build(), which the SB3 policy's __init__ calls.
         self.reward_dim = reward_dim
         self.reward_net_arch = reward_net_arch
-        self.reward_learning_rate = reward_learning_rate
         self.reward_optimizer_class = reward_optimizer_class
         self.reward_optimizer_kwargs = reward_optimizer_kwargs or {}
         super().__init__(*args, **kwargs)
@@ -62,11 +59,8 @@ class RewardModelPolicy(BasePolicy):
             # 0.10 vs 0.15 ms per step). Not with fused=True, which excludes it (and is
             # faster still, though not bitwise the same).
             kwargs.setdefault("foreach", True)
-        self.reward_model.optimizer = self.reward_optimizer_class(
-            self.reward_model.parameters(),
-            lr=self.reward_learning_rate,  # type: ignore[call-arg]
-            **kwargs,
-        )
+        # At the optimizer's default rate: the algorithm sets its reward_learning_rate on it.
+        self.reward_model.optimizer = self.reward_optimizer_class(self.reward_model.parameters(), **kwargs)
 
     def make_reward_model(self) -> RewardModel:
         arch = self.critic_kwargs["net_arch"] if self.reward_net_arch is None else self.reward_net_arch
@@ -87,7 +81,6 @@ class RewardModelPolicy(BasePolicy):
         data.update(
             reward_dim=self.reward_dim,
             reward_net_arch=self.reward_net_arch,
-            reward_learning_rate=self.reward_learning_rate,
             reward_optimizer_class=self.reward_optimizer_class,
             reward_optimizer_kwargs=self.reward_optimizer_kwargs,
         )

@@ -43,6 +43,10 @@ def _sample_ddpg_space(trial: optuna.Trial, noise: bool = True) -> dict[str, Any
     return params
 
 
+#: The sampled settings that go to the planner (``planner_kwargs``).
+PLANNER_KEYS = ("population_size", "n_generations", "n_candidates")
+
+
 def _sample_planner_space(trial: optuna.Trial) -> dict[str, Any]:
     """The planner's and the imitation term's parameters, shared by RLAP-SOP and RLAP-MOP."""
     return {
@@ -84,8 +88,9 @@ def convert_rlap_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
         params["policy_kwargs"] = policy_kwargs
     if "noise_type" in params and params["noise_type"] is None:
         params.update(noise_type="normal", noise_std=0.0)
-    if "n_candidates" in params and "population_size" in params:
-        params["n_candidates"] = min(params["n_candidates"], params["population_size"])
+    planner_kwargs = {key: params.pop(key) for key in PLANNER_KEYS if key in params}
+    if planner_kwargs:
+        params["planner_kwargs"] = planner_kwargs
     return params
 
 

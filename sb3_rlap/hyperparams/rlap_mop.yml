@@ -27,9 +27,7 @@ sb3_rlap/MOCartPole-v0: &cartpole
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 1e-3
-  population_size: 50
-  n_generations: 20
-  n_candidates: 5
+  planner_kwargs: {population_size: 50, n_generations: 20, n_candidates: 5}
   planned_batch_size: 64
   danger_fraction: 0.8
 
@@ -61,13 +59,10 @@ sb3_rlap/Palpation-v0: &palpation
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 3e-4
-  population_size: 50
-  n_generations: 20
-  n_candidates: 5
+  # Plan on force, normal distance and angle; the small-TCP-motion reward only enters the critic.
+  planner_kwargs: {population_size: 50, n_generations: 20, n_candidates: 5, planning_objectives: [0, 1, 2]}
   planned_batch_size: 64
   danger_fraction: 0.8
-  # Plan on force, normal distance and angle; the small-TCP-motion reward only enters the critic.
-  planning_objectives: [0, 1, 2]
 
 sb3_rlap/mo-palpation-v0:
   <<: *palpation

@@ -1,5 +1,5 @@
 # RLAP-MOP on SB3's SAC (sb3_rlap.RLAP_MOP_SAC): sac.yml's settings plus RLAP-MOP's planner and MSD
-# term at the paper's values (rlap_mop.yml), with the torch planner backend. The MSD term pulls SAC's
+# term at the paper's values (rlap_mop.yml), with the torch planner. The MSD term pulls SAC's
 # deterministic action; the Q-filter uses the minimum of its two critics (sb3_rlap/rlap/sac_updates.py).
 
 # Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
@@ -8,7 +8,7 @@ default:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/MOCartPole-v0: &cartpole
   n_timesteps: 6000
@@ -22,12 +22,10 @@ sb3_rlap/MOCartPole-v0: &cartpole
   tau: 0.01
   msd_coef: 1.0
   msd_coef_growth: !!float 1e-3
-  population_size: 50
-  n_generations: 20
-  n_candidates: 5
+  planner_kwargs: {population_size: 50, n_generations: 20, n_candidates: 5}
   planned_batch_size: 64
   danger_fraction: 0.8
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/mo-cartpole-v0:
   <<: *cartpole

@@ -1,5 +1,5 @@
 # RLAP-MOP on SB3's TD3 (sb3_rlap.RLAP_MOP_TD3): td3.yml's settings plus RLAP-MOP's planner and MSD
-# term at the paper's values (rlap_mop.yml), with the torch planner backend (the same NSGA-II as pymoo's,
+# term at the paper's values (rlap_mop.yml), with the torch planner (the same NSGA-II as pymoo's,
 # tests/test_torch_planner.py, and faster).
 
 # Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
@@ -10,7 +10,7 @@ default:
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
   noise_type: 'normal'
   noise_std: 0.1
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/MOCartPole-v0: &cartpole
   n_timesteps: 6000
@@ -26,12 +26,10 @@ sb3_rlap/MOCartPole-v0: &cartpole
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 1e-3
-  population_size: 50
-  n_generations: 20
-  n_candidates: 5
+  planner_kwargs: {population_size: 50, n_generations: 20, n_candidates: 5}
   planned_batch_size: 64
   danger_fraction: 0.8
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/mo-cartpole-v0:
   <<: *cartpole

@@ -27,8 +27,7 @@ sb3_rlap/MOCartPole-v0: &cartpole
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 1e-3
-  population_size: 50
-  n_generations: 20
+  planner_kwargs: {population_size: 50, n_generations: 20}
   planned_batch_size: 64
   danger_fraction: 0.8
 
@@ -60,8 +59,7 @@ sb3_rlap/Palpation-v0: &palpation
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 3e-4
-  population_size: 50
-  n_generations: 20
+  planner_kwargs: {population_size: 50, n_generations: 20}
   planned_batch_size: 64
   danger_fraction: 0.8
 

@@ -1,5 +1,5 @@
 # RLAP-SOP on SB3's TD3 (sb3_rlap.RLAP_SOP_TD3): td3.yml's settings plus RLAP-SOP's planner and MSD
-# term at the paper's values (rlap_sop.yml), with the torch planner backend (a batched GA with pymoo's
+# term at the paper's values (rlap_sop.yml), with the torch planner (a batched GA with pymoo's
 # variation operators, tests/test_torch_planner.py, and faster).
 
 # Any continuous MO-Gymnasium env: scalarise with unit weights, rewards in info["vector_reward"].
@@ -10,7 +10,7 @@ default:
   env_wrapper: sb3_rlap.common.wrappers.linear_reward
   noise_type: 'normal'
   noise_std: 0.1
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/MOCartPole-v0: &cartpole
   n_timesteps: 6000
@@ -26,11 +26,10 @@ sb3_rlap/MOCartPole-v0: &cartpole
   noise_std: 0.1
   msd_coef: 1.0
   msd_coef_growth: !!float 1e-3
-  population_size: 50
-  n_generations: 20
+  planner_kwargs: {population_size: 50, n_generations: 20}
   planned_batch_size: 64
   danger_fraction: 0.8
-  planner_backend: torch
+  planner: torch
 
 sb3_rlap/mo-cartpole-v0:
   <<: *cartpole

@@ -1,5 +1,5 @@
 """The imitation term: ``lambda * MSD`` between the actor's actions and the ``H`` newest planned actions (paper
-eq. 12), its Q-filter, and the ``lambda`` schedule."""
+eq. 12), its Q-filter under the guards, and the ``lambda`` schedule."""
 
 from __future__ import annotations
 
@@ -28,25 +28,25 @@ class Imitation(OffPolicyAlgorithm):
     planned_pairs: PlannedPairsBuffer | None
     current_msd_coef: float
     msd_coef_growth: float
-    imitation_gated_off: bool
-    guards: Callable[[], Any]  # the decision module's guards in force (their imitation_filter)
+    guarded: Callable[[], bool]  # the decision module's: whether the guards (and so the Q-filter) are in force
     _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
     _msd_episodes_seen: int
-    _imitated_fraction: list[float]  # per gradient step with imitation_filter='q', since the last train() log
+    _imitated_fraction: list[float]  # per gradient step with the Q-filter in force, since the last train() log
 
-    def _grow_msd_coef(self) -> None:
+    def _msd_coef(self) -> float:
+        """``lambda`` now: the one place it grows, by the episodes finished since it was last read (read at each
+        ``train()`` and log dump, one power per read, so a seeded run repeats bit for bit)."""
         finished = self._episode_num - self._msd_episodes_seen
         if finished > 0:
             self.current_msd_coef *= (1.0 + self.msd_coef_growth) ** finished
             self._msd_episodes_seen = self._episode_num
+        return self.current_msd_coef
 
     def _planned_batch(self) -> tuple[th.Tensor, th.Tensor] | None:
-        """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none, ``lambda`` is
-        0, the planner audit has shut the gate or the imitation filter in force is ``"all"`` (no imitation)."""
+        """The ``H`` newest planned pairs as the networks see them, or ``None`` when there are none or ``lambda``
+        is 0."""
         assert self.planned_pairs is not None
-        if len(self.planned_pairs) == 0 or self.current_msd_coef <= 0 or self.imitation_gated_off:
-            return None
-        if self.guards().imitation_filter == "all":
+        if self._msd_coef() <= 0 or len(self.planned_pairs) == 0:
             return None
         obs, actions = self.planned_pairs.pairs()
         if self._vec_normalize_env is not None:
@@ -56,10 +56,10 @@ class Imitation(OffPolicyAlgorithm):
     def _msd_term(
         self, actor_actions: th.Tensor, planned_obs: th.Tensor, planned_actions: th.Tensor
     ) -> tuple[th.Tensor, float]:
-        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with the imitation filter ``"q"`` in force the
-        pairs whose planned action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
+        """``lambda * MSD`` (paper eq. 12) and the MSD for the log; with the guards in force the pairs whose planned
+        action the critic rates no higher than the actor's own count zero (Nair et al. 2018)."""
         squared = ((actor_actions - planned_actions) ** 2).sum(dim=1)
-        if self.guards().imitation_filter == "q":
+        if self.guarded():
             with th.no_grad(), batch_statistics_frozen(self.critic):  # a judgement of the planned states, not a fit
                 better = self._critic_value(planned_obs, planned_actions) > self._critic_value(
                     planned_obs, actor_actions.detach()
@@ -67,7 +67,7 @@ class Imitation(OffPolicyAlgorithm):
             self._imitated_fraction.append(better.float().mean().item())
             squared = squared * better
         msd = squared.mean()
-        return self.current_msd_coef * msd, msd.item()
+        return self._msd_coef() * msd, msd.item()
 
     def _actor_step(
         self,

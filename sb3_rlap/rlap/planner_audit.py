@@ -6,9 +6,7 @@ deterministic policy's own action ``pi(s)``, each followed by the current determ
 of ``horizon`` steps. Per branch it records whether the branch failed (``terminated`` without
 ``info["is_success"]``) within the horizon, its discounted ``horizon``-step return, and the critic's value
 of the first action. The training env, its random streams and the model are left exactly as they were, so
-a seeded run trains the same with the audit on or off. With ``gate_imitation=True`` the audit also decides
-whether the actor imitates the plans (the study's audit-gated imitation, docs/results.md); then training does
-change, by design.
+a seeded run trains the same with the audit on or off.
 """
 
 from __future__ import annotations
@@ -127,10 +125,6 @@ class PlannerAuditCallback(BaseCallback):
     :param audit_freq: environment steps per window (a row of ``audit/*`` per window with audited states)
     :param n_states: planned states audited per window at most
     :param horizon: ``k``: steps per branch (the first action, then the deterministic policy)
-    :param gate_imitation: after each window, let the actor imitate the plans (the ``lambda * MSD`` term) only
-        if in that window's audited states the plan returned more than ``pi(s)`` more often than the reverse;
-        a window without such evidence keeps the gate as it was (open at the start). Logged as
-        ``audit/imitation_gate`` (1 open, 0 shut); the gate opens again when training ends.
     :param verbose: SB3's verbosity
     """
 
@@ -139,7 +133,6 @@ class PlannerAuditCallback(BaseCallback):
         audit_freq: int = 1000,
         n_states: int = 16,
         horizon: int = 10,
-        gate_imitation: bool = False,
         verbose: int = 0,
     ) -> None:
         super().__init__(verbose)
@@ -148,14 +141,11 @@ class PlannerAuditCallback(BaseCallback):
         self.audit_freq = audit_freq
         self.n_states = n_states
         self.horizon = horizon
-        self.gate_imitation = gate_imitation
-        #: the gate after each window (1 open, 0 shut), with ``gate_imitation``
-        self.gate_history: list[float] = []
         self.window: list[AuditedState] = []
         #: every audited state of the run, for a summary at the end (:func:`summarize`)
         self.history: list[AuditedState] = []
         #: per window with audited states: its last step, its ``audit/*`` figures and the critic's trust in force
-        #: during it (``critic_trust``: the rank correlation, ``critic_trust_r2``), to compare the two
+        #: during it (``critic_trust``: its rank correlation), to compare the two
         self.window_records: list[dict[str, float]] = []
         self._next_dump = audit_freq
         self._envs: DummyVecEnv | None = None
@@ -180,7 +170,6 @@ class PlannerAuditCallback(BaseCallback):
     def _on_training_end(self) -> None:
         self.model.plan_listener = None  # type: ignore[attr-defined]
         self._dump()
-        self.model.imitation_gated_off = False  # type: ignore[attr-defined]
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next_dump:
@@ -198,18 +187,9 @@ class PlannerAuditCallback(BaseCallback):
                 {
                     "step": float(self.num_timesteps),
                     **{key.removeprefix("audit/"): value for key, value in figures.items()},
-                    "critic_trust": trust.estimates["rank"],
-                    "critic_trust_r2": trust.estimates["r2"],
+                    "critic_trust": trust.value,
                 }
             )
-        if self.gate_imitation:
-            plan_wins = sum(state.plan_return > state.policy_return for state in self.window)
-            policy_wins = sum(state.policy_return > state.plan_return for state in self.window)
-            if plan_wins != policy_wins:
-                self.model.imitation_gated_off = policy_wins > plan_wins  # type: ignore[attr-defined]
-            gate = 0.0 if self.model.imitation_gated_off else 1.0  # type: ignore[attr-defined]
-            self.gate_history.append(gate)
-            self.logger.record("audit/imitation_gate", gate)
         self.window = []
 
     def audit(

@@ -1,14 +1,13 @@
 """The planner side of an RLAP class: which planner the dangerous states go to, RLAP-SOP's GA or RLAP-MOP's
-NSGA-II (mixins; each implements :meth:`sb3_rlap.rlap.RLAP._make_planner`)."""
+NSGA-II, and its settings' defaults (mixins; each implements :meth:`sb3_rlap.rlap.RLAP._planner_arguments`)."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, Planner
 from sb3_rlap.rlap.rlap import RLAP
 
@@ -16,26 +15,27 @@ from sb3_rlap.rlap.rlap import RLAP
 class SingleObjectivePlanning(RLAP):
     """RLAP-SOP (paper Algorithm 1): a GA maximising ``sum_i w_i R_i(s, a)`` over the reward model.
 
-    The planner is built with ``action_dim``, ``population_size``, ``n_generations`` and ``objective_weights``
-    (a :class:`sb3_rlap.planners.SingleObjectivePlanner`'s arguments), by ``planner_class`` if given.
+    :param planner_kwargs: the GA's settings, each with its default: ``population_size`` (50, the paper's ``N``),
+        ``n_generations`` (20 per search), ``objective_weights`` (``None``: ones; ``w``, one weight per objective),
+        ``warm_generations`` (``None``: every search afresh; an integer resumes, during training, an env's search
+        from its previous planned step's final population for that many generations)
     """
 
-    def _make_planner(self) -> Planner:
-        return self._build_planner(
-            SOP_PLANNERS,
-            action_dim=self.action_space.shape[0],  # type: ignore[index]
-            population_size=self.population_size,
-            n_generations=self.n_generations,
-            objective_weights=self.objective_weights,
-        )
+    planner_classes: ClassVar[Mapping[str, type[Planner]]] = SOP_PLANNERS
+
+    def _planner_arguments(self) -> dict[str, Any]:
+        arguments = dict(population_size=50, n_generations=20, objective_weights=None)
+        arguments.update((key, value) for key, value in self.planner_kwargs.items() if key != "warm_generations")
+        arguments["objective_weights"] = _weights(arguments["objective_weights"], self.reward_dim)
+        return arguments
 
     def _optimised_objectives(self) -> tuple[list[int], str]:
-        weights = np.asarray(self.objective_weights)
+        weights = self._planner_arguments()["objective_weights"]
         return [int(j) for j in np.flatnonzero(weights)], "give it the weight 0 in objective_weights"
 
     def _primary_objectives(self) -> tuple[list[int], str]:
         # The GA's fitness rests most on the objective of the largest weight, where one weight is the largest.
-        magnitudes = np.abs(np.asarray(self.objective_weights, dtype=float))
+        magnitudes = np.abs(self._planner_arguments()["objective_weights"])
         largest = np.flatnonzero(magnitudes == magnitudes.max())
         if len(largest) != 1:
             return [], ""
@@ -45,58 +45,51 @@ class SingleObjectivePlanning(RLAP):
 class MultiObjectivePlanning(RLAP):
     """RLAP-MOP (paper Algorithm 2): NSGA-II maximising every planning objective, then a selection rule.
 
-    The planner is built with ``action_dim``, ``population_size``, ``n_generations``, ``planning_objectives``,
-    ``primary_objective``, ``n_candidates``, ``selection`` and ``objective_weights`` (a
-    :class:`sb3_rlap.planners.MultiObjectivePlanner`'s arguments), by ``planner_class`` if given.
-
-    :param planning_objectives: indices of the objectives NSGA-II maximises (``None``: all)
-    :param primary_objective: index of the primary objective (of the selection rules)
-    :param n_candidates: the paper's ``n``: size of the Q-filtered candidate set
-    :param selection: how the executed action is chosen from the final population, one of
-        ``"q_then_primary"`` (paper default), ``"q"``, ``"aggregate"``, ``"primary"``, ``"knee"``
-        (see :func:`sb3_rlap.planners.selection.select_candidates`)
-    :param kwargs: the arguments of :class:`sb3_rlap.rlap.RLAP` and of the SB3 algorithm
+    :param planner_kwargs: NSGA-II's settings, each with its default: ``population_size`` (50, the paper's ``N``),
+        ``n_generations`` (20 per search), ``planning_objectives`` (``None``: all; the objectives NSGA-II
+        maximises), ``primary_objective`` (0), ``n_candidates`` (5, the paper's ``n``: the Q-filtered set),
+        ``selection`` (``"q_then_primary"``, the paper's; or ``"q"``, ``"aggregate"``, ``"primary"``, ``"knee"``:
+        :func:`~sb3_rlap.planners.selection.select_candidates`), ``objective_weights`` (``None``: ones; the
+        ``"aggregate"`` rule's), ``warm_generations`` (``None``: every search afresh; an integer resumes, during
+        training, an env's search from its previous planned step's final population for that many generations)
     """
 
-    def __init__(
-        self,
-        policy: str | type[RewardModelPolicy],
-        env: GymEnv | str,
-        *,
-        planning_objectives: list[int] | None = None,
-        primary_objective: int = 0,
-        n_candidates: int = 5,
-        selection: str = "q_then_primary",
-        _init_setup_model: bool = True,
-        **kwargs: Any,
-    ) -> None:
-        super().__init__(policy, env, _init_setup_model=False, **kwargs)
-        self.planning_objectives = None if planning_objectives is None else [int(i) for i in planning_objectives]
-        self.primary_objective = primary_objective
-        self.n_candidates = n_candidates
-        self.selection = selection
-        if _init_setup_model:
-            self._setup_model()
+    planner_classes: ClassVar[Mapping[str, type[Planner]]] = MOP_PLANNERS
 
-    def _all_planning_objectives(self) -> list[int]:
-        assert self.reward_dim is not None
-        return list(range(self.reward_dim)) if self.planning_objectives is None else self.planning_objectives
-
-    def _make_planner(self) -> Planner:
-        return self._build_planner(
-            MOP_PLANNERS,
-            action_dim=self.action_space.shape[0],  # type: ignore[index]
-            population_size=self.population_size,
-            n_generations=self.n_generations,
-            planning_objectives=self._all_planning_objectives(),
-            primary_objective=self.primary_objective,
-            n_candidates=self.n_candidates,
-            selection=self.selection,
-            objective_weights=self.objective_weights,
+    def _planner_arguments(self) -> dict[str, Any]:
+        arguments = dict(
+            population_size=50,
+            n_generations=20,
+            planning_objectives=None,
+            primary_objective=0,
+            n_candidates=5,
+            selection="q_then_primary",
+            objective_weights=None,
         )
+        arguments.update((key, value) for key, value in self.planner_kwargs.items() if key != "warm_generations")
+        assert self.reward_dim is not None
+        objectives = arguments["planning_objectives"]
+        arguments["planning_objectives"] = (
+            list(range(self.reward_dim)) if objectives is None else [int(i) for i in objectives]
+        )
+        arguments["objective_weights"] = _weights(arguments["objective_weights"], self.reward_dim)
+        return arguments
 
     def _optimised_objectives(self) -> tuple[list[int], str]:
-        return self._all_planning_objectives(), "leave it out of planning_objectives"
+        return self._planner_arguments()["planning_objectives"], "leave it out of planning_objectives"
 
     def _primary_objectives(self) -> tuple[list[int], str]:
-        return [self.primary_objective], f"primary_objective={self.primary_objective}"
+        primary = self._planner_arguments()["primary_objective"]
+        return [primary], f"primary_objective={primary}"
+
+
+def _weights(weights: np.ndarray | list | None, reward_dim: int | None) -> np.ndarray:
+    """``objective_weights`` as an array of one weight per objective (``None``: ones)."""
+    assert reward_dim is not None
+    resolved = np.ones(reward_dim) if weights is None else np.asarray(weights, dtype=float)
+    if resolved.shape != (reward_dim,):
+        raise ValueError(
+            f"planner_kwargs['objective_weights'] must have one weight per objective, shape ({reward_dim},), got "
+            f"{resolved.shape}"
+        )
+    return resolved

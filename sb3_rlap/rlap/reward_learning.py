@@ -32,6 +32,11 @@ from sb3_rlap.rlap.losses import checked
 #: spread less than BLIND_FRACTION of that objective's spread in the replay buffer (in the fitted space).
 PROBE_ACTIONS = 16
 BLIND_FRACTION = 1e-3
+#: Blindness is warned about once it holds: at least BLIND_ALARM of the probed states blind in BLIND_WINDOWS log
+#: windows in a row, after BLIND_UPDATES reward-model updates (a model still being fitted is often blind a while).
+BLIND_ALARM = 0.5
+BLIND_WINDOWS = 2
+BLIND_UPDATES = 2000
 #: The probe (and the objectives' conflict on it) runs at every PROBE_EVERY-th planning call, the first included:
 #: at every call it cost a quarter of a DDPG step per planned step, the search's own cost being 1.5-4.
 PROBE_EVERY = 8
@@ -43,13 +48,16 @@ FIT_WINDOW = 500
 #: and its held-back Spearman correlation below UNFITTED_SPEARMAN, judged once the reward model has had
 #: UNFITTED_UPDATES updates and the fit window is full: the planner then searches noise for it. Both, because one
 #: outlier (a fall's -100 among rewards near 0) can send R^2 to -1e4 while the ranks hold, and a rare 0/1 reward (an
-#: alive signal) is fitted at a good R^2 with a low rank correlation. The wait: on the README's cart-pole run and
-#: the inverted pendulum's of docs/own_env.md (two seeds each) the objectives whose fit ends good were below both
-#: thresholds at once up to 2150 updates, never after (the window lags the model by up to FIT_EVERY * FIT_WINDOW).
+#: alive signal) is fitted at a good R^2 with a low rank correlation. The wait: on the cart-pole and the inverted
+#: pendulum the objectives whose fit ends good were below both thresholds at once up to about 2000 updates, never
+#: after (the window lags the model by up to FIT_EVERY * FIT_WINDOW).
 UNFITTED_R2 = 0.05
 UNFITTED_SPEARMAN = 0.2
 UNFITTED_UPDATES = 3000
 UNFITTED_ROWS = FIT_WINDOW
+#: An objective whose held-back targets' interquartile range is below SETTLED_FRACTION of its spread over training
+#: (:meth:`RewardTargets.target_spread`) no longer varies: a poor fit there is not a failed model.
+SETTLED_FRACTION = 0.05
 #: Reward statistics are merged from the replay buffer every STATS_EVERY new transitions.
 STATS_EVERY = 32
 
@@ -81,6 +89,7 @@ class RewardLearning(OffPolicyAlgorithm):
         self.nonfinite_reward_rows = 0
         self.blind_warned: set[int] = set()
         self.unfitted_warned: set[int] = set()
+        self._blind_streaks: dict[int, int] = {}
 
     def _check_declared_rewards(self, reward_space: spaces.Space | None) -> None:
         """Check ``reward_transform`` against the env's declared ``reward_space`` (kept for ``auto``)."""
@@ -220,6 +229,15 @@ class RewardLearning(OffPolicyAlgorithm):
             if not (r2 < UNFITTED_R2 and rho < UNFITTED_SPEARMAN) or j in self.unfitted_warned:
                 continue
             self.unfitted_warned.add(j)
+            if self._settled(j):
+                warn_at_caller(
+                    f"RLAP's reward model fits objective {j} poorly (held-back R^2 {r2:.3g}, Spearman {rho:.3g}: "
+                    f"rlap/fit_r2_obj{j}, rlap/fit_spearman_obj{j}) because that objective no longer varies: over "
+                    f"the last {rows} held-back transitions its rewards hardly differ (as when a task is mastered "
+                    "and every step earns the same reward). Nothing is wrong with the model, but the planner cannot "
+                    "rank actions by this objective now: where it plans, the other objectives decide. Warned once."
+                )
+                continue
             check = (
                 f"check its reward (does the action change it in one step? is it info[{self.reward_key!r}][{j}]?) "
                 "and its reward_transform ('auto' or 'standardize' where rewards can be <= 0)"
@@ -229,7 +247,7 @@ class RewardLearning(OffPolicyAlgorithm):
                     f"It is the primary objective ({primary_role}), which the planner's choice rests on: keep it, "
                     f"and {check}. A primary objective should be one the action changes in one step and the model "
                     "fits, e.g. the proximity of the bound that ends the episode, or the env's own reward where "
-                    "no state bound does (docs/own_env.md, 'Choosing the primary and the planning objectives')."
+                    "no state bound does (the guide 'RLAP on your own env', on choosing the objectives)."
                 )
             else:
                 advice = f"Fix: {check}; if it stays unfitted, {fix}."
@@ -240,6 +258,14 @@ class RewardLearning(OffPolicyAlgorithm):
                 f"both below {UNFITTED_R2:g} and {UNFITTED_SPEARMAN:g}), so the planner searches noise along it. "
                 f"{advice} Warned once."
             )
+
+    def _settled(self, objective: int) -> bool:
+        """Whether the held-back targets of ``objective`` (the fit window) hardly vary against its spread over
+        training: a settled objective, which no model can rank actions by."""
+        truth = np.concatenate([t for _, t in self._fit_window])[:, objective]
+        low, high = np.percentile(truth, [25, 75])
+        reference = float(self.targets().target_spread()[objective])
+        return reference > 0 and high - low < SETTLED_FRACTION * reference
 
     def _reward_model_loss(self, data: VectorRewardReplayBufferSamples) -> th.Tensor | None:
         """The reward model's regression loss on the (transformed) reward vectors of ``data``, or ``None`` where
@@ -295,8 +321,9 @@ class RewardLearning(OffPolicyAlgorithm):
 
     def _count_blind(self, obs: th.Tensor) -> None:
         """At every ``PROBE_EVERY``-th call: count, per objective, the states at which the model's predictions for
-        uniform probe actions spread less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer;
-        warn once per objective. Under RLAP-MOP also sum the probes' conflict (:meth:`_count_conflict`)."""
+        uniform probe actions spread less than ``BLIND_FRACTION`` of the objective's spread in the replay buffer
+        (:meth:`_warn_blind` warns where it holds). Under RLAP-MOP also sum the probes' conflict
+        (:meth:`_count_conflict`)."""
         calls, self._probe_calls = self._probe_calls, self._probe_calls + 1
         if calls % PROBE_EVERY:
             return
@@ -310,17 +337,29 @@ class RewardLearning(OffPolicyAlgorithm):
         reference = targets.target_spread().to(spread.dtype)
         blind = ((spread < BLIND_FRACTION * reference) & (reference > 0)).sum(dim=0).cpu().numpy()
         self._blind_counts += blind
-        for j in np.flatnonzero(blind):
-            if j not in self.blind_warned:
-                self.blind_warned.add(int(j))
-                warn_at_caller(
-                    f"RLAP's reward model is blind to objective {j}: at a planned state its predictions for "
-                    f"{n_probe} uniform actions spread less than {BLIND_FRACTION:g} of the objective's spread in the "
-                    "replay buffer, so the planner cannot rank actions by it. Likely causes: a reward_transform "
-                    "that cannot represent the objective (e.g. 'log' on rewards <= 0; try 'auto' or "
-                    "'standardize'), an objective the action does not change, or a model not yet trained. "
-                    f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once."
-                )
+
+    def _warn_blind(self, stats: dict[str, float]) -> None:
+        """Warn once per objective that stays blind (:data:`BLIND_ALARM` of the probed states in
+        :data:`BLIND_WINDOWS` log windows in a row, after :data:`BLIND_UPDATES` updates), from a log window's
+        ``stats``; called at every log dump."""
+        for j in range(self.reward_dim or 1):
+            fraction = stats.get(f"rlap/blind_fraction_obj{j}")
+            if fraction is None:  # no planned state probed in this window: the streak waits
+                continue
+            held = fraction >= BLIND_ALARM and self._n_updates >= BLIND_UPDATES
+            self._blind_streaks[j] = self._blind_streaks.get(j, 0) + 1 if held else 0
+            if self._blind_streaks[j] < BLIND_WINDOWS or j in self.blind_warned:
+                continue
+            self.blind_warned.add(j)
+            warn_at_caller(
+                f"RLAP's reward model is blind to objective {j}: at {fraction:.0%} of the planned states it probed in "
+                f"the last log window (and at least {BLIND_ALARM:.0%} in each of the {BLIND_WINDOWS} windows before "
+                f"it, after {self._n_updates} updates) its predictions for {PROBE_ACTIONS} uniform actions spread "
+                f"less than {BLIND_FRACTION:g} of the objective's spread in the replay buffer, so the planner cannot "
+                "rank actions by it. Likely causes: a reward_transform that cannot represent the objective (e.g. "
+                "'log' on rewards <= 0; try 'auto' or 'standardize') or an objective the action does not change. "
+                f"Counted in rlap/blind_fraction_obj{j}; see rlap/fit_r2_obj{j}. Warned once."
+            )
 
     def _count_conflict(self, values: th.Tensor) -> None:
         """Sum, over states, the share of pairs of probe actions that the planning objectives order differently

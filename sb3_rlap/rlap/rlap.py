@@ -18,13 +18,14 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.utils import update_learning_rate
 
 from sb3_rlap.common.actor_learning_rate import SeparateActorLearningRate
 from sb3_rlap.common.buffers import PlannedPairsBuffer, VectorRewardReplayBuffer
@@ -34,9 +35,9 @@ from sb3_rlap.common.env_util import scalarize_mo_env
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import validate_reward_transform
 from sb3_rlap.common.user_warnings import warn_at_caller
-from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel, backend_planner
+from sb3_rlap.planners import PLANNER_NAMES, Planner, PlanningModel
 from sb3_rlap.rlap.critic_trust import CriticTrust
-from sb3_rlap.rlap.decision import DecisionModule, resolve_guards
+from sb3_rlap.rlap.decision import DecisionModule, check_planning
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
 from sb3_rlap.rlap.search_memory import SearchMemory, resumable
@@ -45,32 +46,19 @@ from sb3_rlap.rlap.search_memory import SearchMemory, resumable
 #: span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
 PLANNED_SHARE_ALARM = 0.25
 PLANNED_SHARE_STEPS = 1000
-#: A planned step's cost in steps of SB3's DDPG (its learn() time per step), end to end: the slope of
-#: RLAP-MOP's training time over DDPG's against the planned share (benchmarks/planner_speed.py,
-#: benchmarks/planner_speed_result.txt: "b" of the fresh searches; the cart-pole's networks, net_arch=[50],
-#: population 50 x 20 generations, one CPU thread). RLAP-SOP's: its plan time there plus the 1.7 DDPG steps
-#: the rest of a planned step costs RLAP-MOP.
-PLAN_COST_DDPG_STEPS = {("mop", "torch"): 4.3, ("mop", "pymoo"): 26.6, ("sop", "torch"): 3.0, ("sop", "pymoo"): 23.9}
-#: The same slope with warm_generations=5 (the same fit's warm-started runs; measured for RLAP-MOP only): a run
-#: of consecutive planned steps resumes every search after its first.
-WARM_PLAN_COST_DDPG_STEPS = {("mop", "torch"): 2.3, ("mop", "pymoo"): 11.0}
-WARM_PLAN_COST_GENERATIONS = 5
-#: What RLAP adds to every training step besides planning (the reward model's fit, the imitation term), in DDPG
-#: steps: the same fit's intercept less 1 (1.50 torch, 1.65 pymoo).
-GRADIENT_COST_DDPG_STEPS = 0.5
 
 
 def _check_arguments(
     made: Any,
     replay_buffer_class: type[ReplayBuffer] | None,
     n_steps: int,
-    planner_class: Any,
-    warm_generations: int | None,
+    planner: str | Callable[..., Planner],
+    planner_kwargs: Mapping[str, Any],
     msd_coef: float,
     msd_coef_growth: float,
 ) -> None:
-    """RLAP's checks of its arguments that need no network, at construction (each owner checks its own too:
-    the guards in :func:`~sb3_rlap.rlap.decision.resolve_guards`, the trust in ``CriticTrust``).
+    """RLAP's checks of its arguments that need no network, at construction (each owner checks its own too: the
+    planner its settings, ``DangerRegion`` the bounds).
 
     :param made: the env as RLAP will train on it (an MO-Gymnasium env already scalarised), or ``None``
     """
@@ -89,13 +77,17 @@ def _check_arguments(
             f"RLAP does not support n-step returns yet (n_steps={n_steps}): its replay buffer keeps one-step "
             "reward vectors for the reward model. Use n_steps=1."
         )
-    if planner_class is not None and not callable(planner_class):
-        raise TypeError(
-            f"planner_class must be a Planner subclass or a function returning a planner, got {planner_class!r}"
-        )
+    if isinstance(planner, str):
+        if planner not in PLANNER_NAMES:
+            raise ValueError(f"planner must be one of {PLANNER_NAMES} or a Planner class, got {planner!r}")
+    elif not callable(planner):
+        raise TypeError(f"planner must be one of {PLANNER_NAMES}, a Planner subclass or a function returning a planner, got {planner!r}")
+    if not isinstance(planner_kwargs, Mapping):
+        raise TypeError(f"planner_kwargs must be a dict of the planner's settings, got {planner_kwargs!r}")
+    warm_generations = planner_kwargs.get("warm_generations")
     integer = isinstance(warm_generations, (int, np.integer)) and not isinstance(warm_generations, bool)
     if warm_generations is not None and not (integer and warm_generations >= 0):
-        raise ValueError(f"warm_generations must be None or an integer >= 0, got {warm_generations!r}")
+        raise ValueError(f"planner_kwargs['warm_generations'] must be None or an integer >= 0, got {warm_generations!r}")
     if msd_coef < 0 or msd_coef_growth <= -1:
         raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
 
@@ -104,85 +96,46 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
     """Additional planning near the state bounds, for an SB3 off-policy actor-critic (a mixin).
 
     An RLAP class lists its bases as the planner side (:class:`~sb3_rlap.rlap.SingleObjectivePlanning`,
-    :class:`~sb3_rlap.rlap.MultiObjectivePlanning`: :meth:`_make_planner`), the base side
+    :class:`~sb3_rlap.rlap.MultiObjectivePlanning`: which planner, built with which settings), the base side
     (:class:`~sb3_rlap.rlap.TD3Updates`, :class:`~sb3_rlap.rlap.SACUpdates`: ``train()`` and
     :meth:`_critic_value`), then the SB3 algorithm (``DDPG``, ``TD3``, ``SAC``); another order fails where
     the class is defined. Its arguments are the SB3 algorithm's (``learning_rate`` is the critic's),
-    ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`), the
-    planner side's, and these, documented here once for every RLAP class:
+    ``actor_learning_rate`` (:class:`~sb3_rlap.common.actor_learning_rate.SeparateActorLearningRate`) and
+    these, documented here once for every RLAP class (``planner_kwargs`` by the planner side):
 
+    :param policy: ``"MlpPolicy"`` (RLAP judges the dangerous region on a flat vector observation) or an RLAP
+        policy class (:mod:`sb3_rlap.common.policies`)
+    :param n_steps: 1 (RLAP's replay buffer keeps one-step reward vectors for the reward model)
     :param state_bounds: ``(2, obs_dim)`` low/high bounds of the state, ``+-inf`` for unbounded
         dimensions; as in the paper they need not end the episode (a velocity bound may only start
         planning); ``None`` reads the env's ``state_bounds`` attribute
     :param danger_fraction: plan where ``|s_i - c_i| > danger_fraction * half_width_i`` for some
         bounded dimension ``i`` (on the raw observation, before any ``VecNormalize``)
+    :param danger_features: bounded features of the raw observation that also define the dangerous region, a
+        vectorised function ``obs (n, obs_dim) -> (n, k)`` (``None`` reads the env's ``danger_features``
+        attribute): a state is in danger when a feature is beyond ``danger_fraction`` of its bound
+    :param feature_bounds: ``(2, k)`` low/high of the features (``None``: the env's ``feature_bounds``)
     :param reward_key: info key of the reward vector (MO-Gymnasium's ``LinearReward`` writes
         ``"vector_reward"``)
     :param reward_dim: number of objectives ``m``; ``None`` reads the env's ``reward_space``
-    :param objective_weights: weights of the objectives where they are summed (the SOP planner's
-        fitness, MOP's ``aggregate`` rule); default ones
-    :param population_size: the planner's population ``N``
-    :param n_generations: the planner's generations per plan
-    :param msd_coef: initial ``lambda`` of the MSD term (paper: 1)
-    :param msd_coef_growth: ``lambda <- lambda * (1 + msd_coef_growth)`` per finished episode
-        (the paper's ``lambda_c``: 1e-3 for the cart-pole, 3e-4 for palpation)
-    :param planned_batch_size: ``H``, the number of newest planned pairs in the MSD term
-    :param planner_backend: ``"pymoo"`` (the default) or ``"torch"`` (:data:`sb3_rlap.planners.MOP_PLANNERS`,
-        :data:`~sb3_rlap.planners.SOP_PLANNERS`)
-    :param planner_class: a :class:`~sb3_rlap.planners.Planner` subclass, or a function returning a planner
-        (``functools.partial(MyPlanner, ...)``), built with the planner side's arguments in place of
-        ``planner_backend``'s class (see "Adding a planner" in ``docs/design.md``)
     :param reward_transform: what each objective of the reward model is fitted to: ``"auto"`` (log r where
         an objective is declared ``>= 0`` and its rewards before the first fit are all ``> 0``, standardised
         targets elsewhere), ``"log"``, ``"standardize"``, ``"none"`` (the paper's) or ``"sigmoid"``, for all
         objectives or as a list with one per objective (see :mod:`sb3_rlap.common.reward_model`)
     :param reward_learning_rate: the reward model's learning rate (the paper's Adam default 1e-3)
-    :param warm_start: seed part of the planner's initial population with the policy's action
-        (off by default, as in the paper)
-    :param danger_features: bounded features of the raw observation that also define the dangerous region, a
-        vectorised function ``obs (n, obs_dim) -> (n, k)`` (``None`` reads the env's ``danger_features``
-        attribute): a state is in danger when a feature is beyond ``danger_fraction`` of its bound
-    :param feature_bounds: ``(2, k)`` low/high of the features (``None``: the env's ``feature_bounds``)
-    :param planning: the preset of the four guard arguments below: ``"paper"`` (the default, Pan et al.:
-        every plan executed and imitated), ``"guarded"`` (a plan is executed, stored and imitated only where
-        the critic prefers it to the policy's own action: no harm where the base learns its task, and no help
-        where its critic does not learn; ``docs/results.md``) or ``"auto"`` (the guarded mode's guards, in force
-        only while the critic is trusted, ``trust_threshold``; the paper's behaviour otherwise); each argument
-        given explicitly overrides its preset value (``docs/design.md``)
-    :param execute_plans: execute the planned action in the dangerous region (the paper); ``False``
-        plans and stores the pairs for the MSD term but executes the base's own exploratory action
-    :param trust_region: ``delta``: clip each planned action to ``pi(s) +- delta`` in the scaled action box
-        ``[-1, 1]^d`` (``pi(s)`` the deterministic policy's action); ``inf`` (the paper): no clip
-    :param plan_acceptance: ``"always"`` (the paper) executes and imitates every plan; ``"q"`` only those the
-        critic prefers to the policy's own action, ``Q(s, plan) > Q(s, pi(s)) + acceptance_margin`` (Q the
-        value the base's actor maximises: TD3's first critic, SAC's minimum); elsewhere the base's own action is
-        executed
-    :param acceptance_margin: the margin of ``plan_acceptance="q"``
-    :param imitation_filter: ``"none"`` (the paper) imitates every stored plan; ``"q"`` (the Q-filter of
-        Nair et al. 2018) leaves out of the MSD term, at every gradient step, the planned pairs whose action
-        the current critic rates no higher than the actor's own action at that state; ``"all"`` leaves every
-        pair out (the executed plans teach the actor through the critic alone; under ``planning="auto"``: while
-        the critic is trusted)
-    :param trust_threshold: under ``planning="auto"`` the guards are in force while the critic's trust (its
-        ``Q(s, a)`` against the realised discounted return over the replay buffer's newest transitions of completed
-        episodes, ``trust_estimate``; ``rlap/critic_trust``, :class:`~sb3_rlap.rlap.critic_trust.CriticTrust`) is
-        at least this
-    :param trust_estimate: the statistic of the critic's trust that ``trust_threshold`` applies to: ``"r2"`` (the
-        R² of the realised return by Q) or ``"rank"`` (Spearman's rank correlation of the two)
-    :param trust_unestimated: under ``planning="auto"``, whether the guards are in force while the critic's trust
-        has no estimate (until the estimate ``trust_freq`` steps in, or while too few episodes have completed):
-        ``False``, the paper's behaviour until the critic is measured; ``True``, the guarded mode's
-    :param trust_exit_threshold: under ``planning="auto"``, once trusted the critic stays trusted until an
-        estimate falls below this (at most ``trust_threshold``), so that one low estimate does not switch the
-        guards off; ``None`` (the default): untrusted again below ``trust_threshold``
-    :param trust_window: transitions of completed episodes the critic's trust is estimated on (the newest)
-    :param trust_freq: environment steps between two estimates of the critic's trust
-    :param warm_generations: warm-started searches: where an env's previous step was planned too (and did not end
-        its episode), its search resumes from that search's final population (NSGA-II's survivors, the GA's best
-        ``P``), re-evaluated at the new state, and runs this many generations of offspring instead of
-        ``n_generations`` (0: the plan is chosen from that population), during training (``predict(plan=True)``
-        searches afresh); ``None`` (the default, the paper's): every search starts afresh
-        (:mod:`sb3_rlap.rlap.search_memory`)
+    :param msd_coef: initial ``lambda`` of the MSD term (paper: 1)
+    :param msd_coef_growth: ``lambda <- lambda * (1 + msd_coef_growth)`` per finished episode
+        (the paper's ``lambda_c``: 1e-3 for the cart-pole, 3e-4 for palpation)
+    :param planned_batch_size: ``H``, the number of newest planned pairs in the MSD term
+    :param planning: ``"paper"`` (the default, Pan et al.: every plan executed and imitated), ``"guarded"`` (a
+        plan is executed, stored and imitated only where the critic prefers it to the policy's own action: no
+        harm where the base learns its task, and no help where its critic does not) or ``"auto"`` (the guarded
+        mode's guards while the critic ranks the replay buffer's transitions as their realised returns do,
+        ``rlap/critic_trust_rank``; the paper's behaviour otherwise)
+    :param planner: ``"pymoo"`` (the default: pymoo's NSGA-II for RLAP-MOP, its GA for RLAP-SOP), ``"torch"``
+        (the same searches batched in torch, several times faster), or a
+        :class:`~sb3_rlap.planners.Planner` subclass or a function returning a planner, built with the
+        planner's settings (``planner_kwargs`` over their defaults)
     :param kwargs: the SB3 algorithm's other arguments and ``actor_learning_rate``
     """
 
@@ -208,30 +161,14 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         feature_bounds: np.ndarray | list | None = None,
         reward_key: str = "vector_reward",
         reward_dim: int | None = None,
-        objective_weights: np.ndarray | list | None = None,
-        population_size: int = 50,
-        n_generations: int = 20,
+        reward_transform: str | list[str] = "auto",
+        reward_learning_rate: float = 1e-3,
         msd_coef: float = 1.0,
         msd_coef_growth: float = 1e-3,
         planned_batch_size: int = 64,
-        planner_backend: str = "pymoo",
-        planner_class: Callable[..., Planner] | None = None,
-        reward_transform: str | list[str] = "auto",
-        reward_learning_rate: float = 1e-3,
-        warm_start: bool = False,
         planning: str = "paper",
-        execute_plans: bool | None = None,
-        trust_region: float | None = None,
-        plan_acceptance: str | None = None,
-        acceptance_margin: float = 0.0,
-        imitation_filter: str | None = None,
-        trust_threshold: float = 0.5,
-        trust_estimate: str = "r2",
-        trust_unestimated: bool = False,
-        trust_exit_threshold: float | None = None,
-        trust_window: int = 2000,
-        trust_freq: int = 1000,
-        warm_generations: int | None = None,
+        planner: str | Callable[..., Planner] = "pymoo",
+        planner_kwargs: dict[str, Any] | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -241,22 +178,14 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         **kwargs: Any,
     ) -> None:
         made = scalarize_mo_env(env, verbose)
-        _check_arguments(made, replay_buffer_class, n_steps, planner_class, warm_generations, msd_coef, msd_coef_growth)
-        guards = resolve_guards(
-            planning,
-            execute_plans=execute_plans,
-            trust_region=trust_region,
-            plan_acceptance=plan_acceptance,
-            imitation_filter=imitation_filter,
-        )
-        # Copies: the caller's dicts stay as they were (and can be reused for another model).
+        planner_kwargs = dict(planner_kwargs or {})  # a copy: the caller's dict stays as it was
+        _check_arguments(made, replay_buffer_class, n_steps, planner, planner_kwargs, msd_coef, msd_coef_growth)
         policy_kwargs = dict(policy_kwargs or {})
         if "reward_learning_rate" in policy_kwargs:
             raise ValueError(
                 f"policy_kwargs['reward_learning_rate']={policy_kwargs['reward_learning_rate']}: the reward model's "
                 "learning rate is the algorithm's argument, reward_learning_rate=, not the policy's"
             )
-        policy_kwargs["reward_learning_rate"] = reward_learning_rate
         super().__init__(
             policy,
             made,  # type: ignore[arg-type]
@@ -273,32 +202,22 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.feature_bounds = feature_bounds
         self.reward_key = reward_key
         self.reward_dim = reward_dim
-        self.objective_weights = objective_weights
-        self.population_size = population_size
-        self.n_generations = n_generations
+        self.reward_transform = validate_reward_transform(reward_transform)
+        self.reward_learning_rate = reward_learning_rate
         self.msd_coef = msd_coef
         self.msd_coef_growth = msd_coef_growth
         self.planned_batch_size = planned_batch_size
-        self.planner_backend = planner_backend
-        self.planner_class = planner_class
-        self.reward_transform = validate_reward_transform(reward_transform)
-        self.warm_start = warm_start
-        self.planning = planning
-        self.execute_plans = bool(guards["execute_plans"])
-        self.trust_region = float(guards["trust_region"])
-        self.plan_acceptance = guards["plan_acceptance"]
-        self.acceptance_margin = acceptance_margin
-        self.imitation_filter = guards["imitation_filter"]
-        self.critic_trust = CriticTrust(
-            trust_window, trust_freq, trust_threshold, trust_estimate, trust_unestimated, trust_exit_threshold
-        )
-        self.warm_generations = None if warm_generations is None else int(warm_generations)
+        self.planning = check_planning(planning)
+        # As SB3's policy: the argument until _setup_model builds it (self.planner_class keeps the choice).
+        self.planner: Any = planner
+        self.planner_class: str | Callable[..., Planner] = planner
+        self.planner_kwargs = planner_kwargs
+        # Training state (saved): how far the critic is trusted, for planning="auto" (the base side's rule).
+        self.critic_trust = CriticTrust(**self.critic_trust_rule)
         # Training state (saved): each env's final population of the previous step, for warm_generations.
         self.search_memory = SearchMemory()
         # Called with every batch of planned states before they are executed (the planner audit's hook).
         self.plan_listener: Any = None
-        # Set by the audit with gate_imitation=True while it finds the plans no better than pi(s).
-        self.imitation_gated_off = False
         # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
         # resolved from the first rewards and how far the reward statistics have read the buffer.
         self._init_reward_learning()
@@ -350,10 +269,6 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             )
         m = self._resolve_reward_dim()
         self._reset_planner_stats()
-        weights = np.ones(m) if self.objective_weights is None else np.asarray(self.objective_weights, dtype=float)
-        if weights.shape != (m,):
-            raise ValueError(f"objective_weights must have one weight per objective, shape ({m},), got {weights.shape}")
-        self.objective_weights = weights
         if self.state_bounds is None:
             self.state_bounds = self._resolve_from_env("state_bounds")
         if self.danger_features is None and self.feature_bounds is None:
@@ -367,28 +282,46 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             )
         # The owners check their arguments, before any network is built.
         self.danger_region = DangerRegion(
-            self.state_bounds, self.danger_fraction, obs_space.shape[0], self.danger_features, self.feature_bounds
+            self.state_bounds,
+            self.danger_fraction,
+            obs_space.shape[0],
+            features=self.danger_features,
+            feature_bounds=self.feature_bounds,
         )
         self.state_bounds = self.danger_region.bounds
         self.feature_bounds = self.danger_region.feature_bounds
-        self.planner = self._make_planner()
-        if self.warm_generations is not None and not resumable(self.planner):
+        if not isinstance(self.planner, Planner):  # the argument, or load(path, planner=...): a new choice
+            _check_arguments(None, None, 1, self.planner, self.planner_kwargs, self.msd_coef, self.msd_coef_growth)
+            self.planner_class = self.planner
+        self.planner = self._build_planner()
+        if self._warm_generations() is not None and not resumable(self.planner):
             raise ValueError(
-                f"warm_generations={self.warm_generations} resumes searches, but {type(self.planner).__name__} "
-                "cannot resume one (it does not implement Planner.resume): pass warm_generations=None"
+                f"warm_generations={self._warm_generations()} resumes searches, but {type(self.planner).__name__} "
+                "cannot resume one (it does not implement Planner.resume): leave warm_generations out of "
+                "planner_kwargs"
             )
         if self.planned_pairs is None:
             action_dim = int(np.prod(self.action_space.shape))  # type: ignore[arg-type]
             self.planned_pairs = PlannedPairsBuffer(self.planned_batch_size, obs_space.shape[0], action_dim)
 
         self.replay_buffer_kwargs.update(reward_dim=m, reward_key=self.reward_key)
+        given = self.policy_kwargs.get("reward_dim", m)
+        if given != m:
+            raise ValueError(
+                f"policy_kwargs['reward_dim']={given}, but the env has {m} objectives: leave reward_dim out of "
+                "policy_kwargs (RLAP sets it) or pass reward_dim= to the algorithm"
+            )
         self.policy_kwargs["reward_dim"] = m
+        saved_rng = self.planner_rng  # load(): the saved stream goes on; SB3's setup reseeds (set_random_seed)
         super()._setup_model()
         self._setup_reward_learning()
-        if self.planner_rng is None:
+        update_learning_rate(self.reward_model.optimizer, self.reward_learning_rate)
+        if saved_rng is not None:
+            self.planner_rng = saved_rng
+        elif self.planner_rng is None:
             self.planner_rng = np.random.default_rng(self.seed)
-        # predict(plan=True) draws from its own stream, so evaluating never changes training.
-        self.inference_planner_rng = np.random.default_rng(None if self.seed is None else [self.seed, 1])
+        if self.seed is None:
+            self.inference_planner_rng = np.random.default_rng()
         self.planning_model = PlanningModel(
             predict_rewards=self.reward_model,
             to_rewards=lambda values: self.targets().untransform(values),
@@ -397,18 +330,38 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         )
         self._imitated_fraction = []
 
+    def set_random_seed(self, seed: int | None = None) -> None:
+        """As SB3's, and the planner's random streams too (training's, and ``predict(plan=True)``'s own), so that
+        the plans after it repeat."""
+        super().set_random_seed(seed)
+        if seed is not None:
+            self.planner_rng = np.random.default_rng(seed)
+            # predict(plan=True) draws from its own stream, so evaluating never changes training.
+            self.inference_planner_rng = np.random.default_rng([seed, 1])
+
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        super()._update_learning_rate(optimizers)
+        # Set at every train(), as SB3 sets its own rates: load(path, reward_learning_rate=...) takes effect.
+        update_learning_rate(self.reward_model.optimizer, self.reward_learning_rate)
+
     # ------------------------------------------------------------------------------------------ hooks
     @abstractmethod
-    def _make_planner(self) -> Planner:
-        """The planner side's planner (SOP: GA on the weighted sum; MOP: NSGA-II and a selection rule), built
-        with :meth:`_build_planner`."""
+    def _planner_arguments(self) -> dict[str, Any]:
+        """The planner's settings: the planner side's defaults, ``planner_kwargs`` over them (without
+        ``warm_generations``), resolved against the number of objectives."""
+
+    #: The built-in planner classes of the planner side, by name (:data:`sb3_rlap.planners.MOP_PLANNERS`, ...).
+    planner_classes: ClassVar[Mapping[str, type[Planner]]]
+    #: The critic's trust under ``planning="auto"`` (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`'s
+    #: settings), the base side's.
+    critic_trust_rule: ClassVar[dict[str, Any]]
 
     @abstractmethod
     def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """The critic's value of actions, shape ``(N,)``: the value the base's actor maximises (DDPG's and TD3's
         first critic, SAC's minimum over its two). One rule for every judgement of an action: the planner's
-        Q-filter, the acceptance test, the imitation filter and the critic's trust; a plan is compared with
-        ``pi(s)`` on the objective ``pi`` itself follows."""
+        Q-filter, the guards, the imitation filter and the critic's trust; a plan is compared with ``pi(s)`` on
+        the objective ``pi`` itself follows."""
 
     def _optimised_objectives(self) -> tuple[list[int], str]:
         """The objectives the planner optimises, and how to leave one out (for the unfitted-objective warning)."""
@@ -417,15 +370,31 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
 
     def _primary_objectives(self) -> tuple[list[int], str]:
         """The objectives the planner's choice rests on, which the unfitted-objective warning never advises to
-        leave out, and what makes them primary (the variant's argument); default none."""
+        leave out, and what makes them primary (the variant's setting); default none."""
         return [], ""
 
-    def _build_planner(self, backends: Mapping[str, type[Planner]], **arguments: Any) -> Planner:
-        """``planner_class`` (else ``planner_backend``'s class among ``backends``) built with ``arguments``."""
-        factory = self.planner_class or backend_planner(self.planner_backend, backends)
-        planner = factory(**arguments)
+    def _warm_generations(self) -> int | None:
+        """``planner_kwargs['warm_generations']``: generations of a resumed search (``None``: every search fresh)."""
+        value = self.planner_kwargs.get("warm_generations")
+        return None if value is None else int(value)
+
+    def _build_planner(self) -> Planner:
+        """The planner of ``planner_class`` (a name of :attr:`planner_classes`, a class or a factory), built with
+        :meth:`_planner_arguments`."""
+        arguments = self._planner_arguments()
+        if isinstance(self.planner_class, str):
+            factory: Callable[..., Planner] = self.planner_classes[self.planner_class]
+            unknown = sorted(set(self.planner_kwargs) - set(arguments) - {"warm_generations"})
+            if unknown:
+                raise ValueError(
+                    f"planner_kwargs has settings the {self.planner_class} planner does not take: {unknown}; it "
+                    f"takes {sorted([*arguments, 'warm_generations'])}"
+                )
+        else:
+            factory = self.planner_class
+        planner = factory(action_dim=self.action_space.shape[0], **arguments)  # type: ignore[index]
         if not isinstance(planner, Planner):
-            raise TypeError(f"planner_class must build a sb3_rlap.planners.Planner, got {type(planner).__name__}")
+            raise TypeError(f"planner must build a sb3_rlap.planners.Planner, got {type(planner).__name__}")
         return planner
 
     def _excluded_save_params(self) -> list[str]:
@@ -442,7 +411,6 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             "_targets",
             "_imitated_fraction",
             "plan_listener",
-            "imitation_gated_off",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -493,34 +461,25 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         """The ``rlap/*`` scalars of the window since the last log dump; no side effect (the alarms on them are
         raised where they are logged, :meth:`dump_logs`)."""
         stats = self._decision_stats()
-        stats["rlap/msd_coef"] = self.current_msd_coef
+        stats["rlap/msd_coef"] = self._msd_coef()
         stats.update(self._reward_fit_stats())
         stats.update(self.fit_quality())
         return stats
 
     def dump_logs(self) -> None:
-        self._grow_msd_coef()
         stats = self.planner_stats()
         for key, value in stats.items():
             self.logger.record(key, value)
         self._warn_unfitted(stats, *self._optimised_objectives(), *self._primary_objectives())
+        self._warn_blind(stats)
         self._warn_planned_share()
         self._reset_planner_stats()
         super().dump_logs()
 
-    def _plan_cost(self, warm: bool) -> float | None:
-        """A plan's measured cost in DDPG steps, of fresh searches (:data:`PLAN_COST_DDPG_STEPS`) or, with ``warm``,
-        warm-started ones (:data:`WARM_PLAN_COST_DDPG_STEPS`); ``None`` where it was not measured (a
-        ``planner_class``, RLAP-SOP's warm-started searches)."""
-        if self.planner_class is not None:
-            return None
-        kind = "mop" if isinstance(self.planner, MultiObjectivePlanner) else "sop"
-        return (WARM_PLAN_COST_DDPG_STEPS if warm else PLAN_COST_DDPG_STEPS).get((kind, self.planner_backend))
-
     def _warn_planned_share(self) -> None:
-        """Warn once per model where the planner ran at more than ``PLANNED_SHARE_ALARM`` of the steps decided over
-        a span of at least ``PLANNED_SHARE_STEPS`` of them (log windows summed until there are as many): what it
-        costs and which arguments plan less. Called at every log dump, before the window's counts are reset; the
+        """Warn once per model where the planner searched at more than ``PLANNED_SHARE_ALARM`` of the steps decided
+        over a span of at least ``PLANNED_SHARE_STEPS`` of them (log windows summed until there are as many): what
+        it costs and which arguments plan less. Called at every log dump, before the window's counts are reset; the
         warning names the line of the user's call (``model.learn(...)``)."""
         self._share_decided += self._decision_steps
         self._share_planned += self._planned_steps + self._rejected_steps  # a rejected plan was searched too
@@ -531,36 +490,18 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         if share <= PLANNED_SHARE_ALARM or self.planned_share_warned:
             return
         self.planned_share_warned = True
-        warm = self.warm_generations is not None
-        cost = self._plan_cost(warm)
-        searches = f"{self.population_size} x {self.n_generations}"
-        if warm:
-            searches += f", resumed searches {self.warm_generations} generations"
-        if cost is None:
-            price = (
-                f"the plans of this planner are not measured here (this model's searches: {searches}): compare "
-                "rlap/planner_ms with a DDPG step"
-            )
-        else:
-            measured = f"warm_generations={WARM_PLAN_COST_GENERATIONS}" if warm else "20 generations"
-            price = (
-                f"a planned step costs about {cost:g} DDPG steps with the {self.planner_backend} planner "
-                f"(population 50, {measured}, net_arch=[50], one CPU thread: benchmarks/planner_speed_result.txt; "
-                f"this model's searches: {searches}), so training runs at about "
-                f"{1.0 + GRADIENT_COST_DDPG_STEPS + share * cost:.1f}x DDPG's time"
-            )
-            if self.planner_backend != "torch":
-                price += " (planner_backend='torch' plans several times faster)"
-            warm_cost = self._plan_cost(True)
-            if not warm and warm_cost is not None:
-                price += (
-                    f" (warm_generations={WARM_PLAN_COST_GENERATIONS} resumes the searches of consecutive planned "
-                    f"steps: about {warm_cost:g} DDPG steps a planned step)"
-                )
+        cheaper = [] if self._warm_generations() is not None else ["planner_kwargs=dict(warm_generations=5)"]
+        if self.planner_class != "torch":
+            cheaper.insert(0, "planner='torch'")
+        searches = f"{self.planner.population_size} x {self.planner.n_generations}"
         warn_at_caller(
-            f"RLAP planned at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
-            f"rlap/planned_fraction counts the executed plans): {price}, and on those steps the planner, not the "
-            f"policy, acts. To plan less, raise danger_fraction (now {self.danger_fraction:g}: planning starts at "
-            "that share of a bound's half-width) or widen state_bounds / feature_bounds, and bound only what the task "
-            "must avoid (docs/own_env.md, 'Choosing the bounds'). Warned once."
+            f"RLAP searched a plan at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
+            "rlap/planned_fraction counts the plans executed, rlap/plan_rejected_fraction those the guards "
+            f"rejected). Each search evaluates the reward model and the critic on {searches} candidate actions, "
+            "so planning now takes a large share of the training time (rlap/planner_ms is one search's time), and "
+            f"on those steps the planner, not the policy, acts. To plan less, raise danger_fraction (now "
+            f"{self.danger_fraction:g}: planning starts at that share of a bound's half-width), widen state_bounds "
+            "/ feature_bounds, and bound only what the task must avoid"
+            + (f"; to plan faster, {' or '.join(cheaper)}" if cheaper else "")
+            + ". Warned once."
         )

@@ -10,7 +10,7 @@ Two choices the paper (DDPG only) could not make:
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -30,6 +30,9 @@ class SACUpdates(RLAP, SAC):
 
     policy: RLAPSACPolicy
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPSACPolicy}
+    #: planning="auto": trusted while the rank estimate is at least 0.5, and guarded before the first estimate
+    #: (SAC explores by itself from the first step, where the paper's behaviour costs it failures).
+    critic_trust_rule: ClassVar[dict[str, Any]] = dict(threshold=0.5, exit_threshold=0.5, unestimated=True)
 
     def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.min(th.cat(self.critic(obs, actions), dim=1), dim=1).values
@@ -40,7 +43,6 @@ class SACUpdates(RLAP, SAC):
         if self.ent_coef_optimizer is not None:
             optimizers.append(self.ent_coef_optimizer)
         self._update_learning_rate(optimizers)
-        self._grow_msd_coef()
         self._prepare_reward_fit()
         planned = self._planned_batch()
 

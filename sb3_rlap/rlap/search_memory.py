@@ -36,7 +36,6 @@ class SearchMemory:
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         envs: np.ndarray | None,
         warm_generations: int | None,
     ) -> PlanResult:
@@ -48,7 +47,7 @@ class SearchMemory:
         :param warm_generations: generations of a resumed search; ``None``: every search fresh, nothing kept
         """
         if warm_generations is None or envs is None:
-            return planner.plan(obs, model, rng, warm_start)
+            return planner.plan(obs, model, rng)
         warm = np.array([int(env) in self.populations for env in envs], dtype=bool)
         fresh = np.flatnonzero(~warm)
         resumed = np.flatnonzero(warm)
@@ -57,8 +56,7 @@ class SearchMemory:
         spreads = np.full(len(obs), np.nan)
         populations: list[tuple[np.ndarray, th.Tensor | None]] = []
         if len(fresh):
-            seeds = None if warm_start is None else warm_start[th.as_tensor(fresh, device=warm_start.device)]
-            result = planner.plan(obs[th.as_tensor(fresh, device=obs.device)], model, rng, seeds)
+            result = planner.plan(obs[th.as_tensor(fresh, device=obs.device)], model, rng)
             actions[fresh], sizes[fresh] = result.actions, result.pareto_sizes
             if result.front_spreads is not None:
                 spreads[fresh] = result.front_spreads

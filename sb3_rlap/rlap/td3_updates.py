@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -22,6 +22,9 @@ class TD3Updates(RLAP, TD3):
 
     policy: RLAPPolicy
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": RLAPPolicy}
+    #: planning="auto": trusted once the rank estimate reaches 0.8, untrusted again only below 0.5; the paper's
+    #: behaviour before the first estimate.
+    critic_trust_rule: ClassVar[dict[str, Any]] = dict(threshold=0.8, exit_threshold=0.5, unestimated=False)
 
     def _critic_value(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return self.critic.q1_forward(obs, actions).squeeze(-1)
@@ -29,7 +32,6 @@ class TD3Updates(RLAP, TD3):
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        self._grow_msd_coef()
         self._prepare_reward_fit()
         planned = self._planned_batch()
 

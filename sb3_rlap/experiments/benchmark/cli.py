@@ -93,12 +93,6 @@ def build_parser() -> argparse.ArgumentParser:
         "its figures over the run go to each run's record (default 0: no audit)",
     )
     parser.add_argument(
-        "--audit-gate",
-        action="store_true",
-        help="the audit also gates RLAP's imitation of the plans: on after a window where plans beat the "
-        "policy's own action more often than the reverse, off after one where they did not (needs --audit-freq)",
-    )
-    parser.add_argument(
         "--jobs",
         type=int,
         default=os.cpu_count() or 1,
@@ -213,13 +207,11 @@ def _resolve(args: argparse.Namespace) -> _Resolved:
     eval_freq = args.eval_freq or max(timesteps // 20, 1)
     if timesteps < 1 or eval_freq < 1 or args.eval_episodes < 1:
         raise ValueError("--timesteps, --eval-freq and --eval-episodes must be >= 1")
-    if args.audit_gate and args.audit_freq < 1:
-        raise ValueError("--audit-gate gates the imitation by the audit: give --audit-freq N (e.g. 1000) too")
     return _Resolved(algos, seeds, hyperparams, sources, timesteps, eval_freq, _max_er(args.env, args.max_er))
 
 
 def _specs(args: argparse.Namespace, resolved: _Resolved, out_dir: str) -> list[RunSpec]:
-    """One run per algorithm and seed; the audit (and its gate) only for algorithms that plan."""
+    """One run per algorithm and seed; the audit only for algorithms that plan."""
     specs = []
     for algo in resolved.algos:
         plans = issubclass(benchmark_algorithms()[algo], RLAP)
@@ -236,7 +228,6 @@ def _specs(args: argparse.Namespace, resolved: _Resolved, out_dir: str) -> list[
                     args.eval_plan,
                     out_dir,
                     args.audit_freq if plans else 0,
-                    args.audit_gate and plans,
                 )
             )
     return specs
@@ -282,7 +273,6 @@ def _settings(
         "eval_seed_offset": EVAL_SEED_OFFSET,
         "eval_plan": args.eval_plan,
         "audit_freq": args.audit_freq,
-        **({"audit_gate": True} if args.audit_gate else {}),
         "er_gamma": ER_GAMMA,
         "max_er": resolved.max_er,
         "bootstrap_reps": args.bootstrap_reps,

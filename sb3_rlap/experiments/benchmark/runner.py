@@ -86,7 +86,6 @@ class RunSpec:
     :param eval_plan: also evaluate with planning at inference
     :param out_dir: the benchmark's output folder
     :param audit_freq: steps per window of the planner audit on RLAP runs (0: no audit)
-    :param audit_gate: the audit also gates the imitation (``PlannerAuditCallback(gate_imitation=True)``)
     """
 
     algo: str
@@ -99,7 +98,6 @@ class RunSpec:
     eval_plan: bool
     out_dir: str
     audit_freq: int = 0
-    audit_gate: bool = False
 
     @property
     def name(self) -> str:
@@ -127,8 +125,6 @@ class RunSpec:
         }
         if self.audit_freq:  # absent when off, so records written before the audit existed still match
             config["audit_freq"] = self.audit_freq
-        if self.audit_gate:
-            config["audit_gate"] = True
         return json.loads(json.dumps(config, default=str))
 
 
@@ -188,7 +184,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
         make_env, spec.eval_freq, spec.eval_episodes, spec.timesteps, eval_plan=spec.eval_plan
     )
     audit = (
-        PlannerAuditCallback(spec.audit_freq, gate_imitation=spec.audit_gate)
+        PlannerAuditCallback(spec.audit_freq)
         if spec.audit_freq and isinstance(model, RLAP)
         else None
     )
@@ -209,15 +205,12 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
             final_msd_coef=float(model.current_msd_coef),
             planner_fallbacks=int(model.planner_fallbacks),
             reward_targets=model.reward_targets,
-            critic_trust=float(model.critic_trust.estimates["rank"]),
-            critic_trust_r2=float(model.critic_trust.estimates["r2"]),
+            critic_trust=float(model.critic_trust.value),
             # The reward model's fit on held-back transitions at the end of training (rlap/fit_*).
             **{key.removeprefix("rlap/"): value for key, value in model.fit_quality().items()},
         )
     if audit is not None:
         train_stats.update({key.replace("/", "_"): value for key, value in summarize(audit.history).items()})
-        if audit.gate_history:
-            train_stats["audit_gate_open_fraction"] = float(np.mean(audit.gate_history))
         train_stats["audit_windows"] = audit.window_records
     return {
         "config": spec.config(),

@@ -9,8 +9,8 @@ A ``--hyperparams FILE`` comes in one of two forms:
   each holding entries in the package's format (env id or ``default`` -> hyperparameters); an
   algorithm the file does not name keeps the package's file;
 - *shared*: the package's format itself (env id or ``default`` -> hyperparameters), used for every
-  algorithm; each algorithm takes only the keys its constructor accepts (so ``n_candidates`` reaches
-  RLAP-MOP only and the planner's keys never reach DDPG).
+  algorithm; each algorithm takes only the keys its constructor accepts (so ``planner_kwargs`` reaches
+  the RLAP algorithms only and never reaches DDPG).
 
 ``--set`` works like the shared file: a key goes to every selected algorithm that accepts it (DDPG
 accepts SB3 DDPG's arguments and ``actor_learning_rate``; the RLAP variants every RLAP argument),
@@ -58,7 +58,7 @@ def _init_parameters(cls: type) -> set[str]:
 def accepted_keys(algo: str) -> frozenset[str]:
     """The hyperparameter keys ``algo`` accepts (its constructor's arguments plus the rl-zoo3 keys).
 
-    So ``--set population_size=...`` reaches the RLAP algorithms only, never a baseline.
+    So ``--set planner=torch`` reaches the RLAP algorithms only, never a baseline.
     """
     return frozenset(_init_parameters(benchmark_algorithms()[algo]) | ZOO_KEYS)
 
