@@ -311,7 +311,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(
             f"Training RLAP-MOP on {args.env} (d_begin = {TRAIN_D_BEGIN_MM:g} mm) for {timesteps} steps, seed "
             f"{args.seed}: actor lr {model.actor_lr_schedule(1.0):g}, critic lr {model.lr_schedule(1.0):g}, lambda_c "
-            f"{model.msd_coef_growth:g}, N = {model.planner.population_size}, planning objectives {model.planner.planning_objectives}",
+            f"{model.msd_coef_growth:g}, N = {model.planner.population_size}, "
+            f"planning objectives {model.planner.planning_objectives}",
             flush=True,
         )
         model.learn(timesteps, callback=ProgressCallback(max(timesteps // 10, 1)))

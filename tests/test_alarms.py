@@ -13,12 +13,12 @@ import torch as th
 from stable_baselines3.common.logger import KVWriter, Logger
 
 from sb3_rlap import RLAP_MOP, RLAP_SOP
-from sb3_rlap.rlap import reward_learning, rlap
+from sb3_rlap.rlap import decision, reward_learning
 from sb3_rlap.rlap.reward_learning import FIT_WINDOW, UNFITTED_UPDATES
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 UNFITTED = "has not fitted objective"
-PLANNED_SHARE = "RLAP planned at"
+PLANNED_SHARE = "RLAP searched a plan at"
 
 
 def fill_window(model, fitted: list[bool], n_rows: int = FIT_WINDOW, outlier: bool = False, seed: int = 0) -> None:
@@ -79,7 +79,7 @@ def test_one_outlier_or_a_rare_reward_does_not_raise_the_alarm() -> None:
 
 
 def test_the_primary_objective_is_never_advised_out() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, primary_objective=1, **tiny_kwargs())
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(primary_objective=1))
     model._n_updates = UNFITTED_UPDATES
     fill_window(model, [False, False])
     other, primary = judge(model)
@@ -87,13 +87,13 @@ def test_the_primary_objective_is_never_advised_out() -> None:
     assert "objective 1," in primary and "primary objective (primary_objective=1)" in primary
     assert "keep it" in primary and "leave it out" not in primary and "weight 0" not in primary
     # The primary objective is checked where NSGA-II does not optimise it too: the selection rule reads it.
-    only_0 = RLAP_MOP("MlpPolicy", CARTPOLE, planning_objectives=[0], primary_objective=1, **tiny_kwargs())
+    only_0 = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning_objectives=[0], primary_objective=1))
     only_0._n_updates = UNFITTED_UPDATES
     fill_window(only_0, [True, False])
     (message,) = judge(only_0)
     assert "objective 1," in message and "keep it" in message and "leave it out" not in message
     # RLAP-SOP: the objective of the one largest weight is its primary; with equal weights there is none.
-    sop = RLAP_SOP("MlpPolicy", CARTPOLE, objective_weights=[1.0, 3.0], **tiny_kwargs())
+    sop = RLAP_SOP("MlpPolicy", CARTPOLE, **tiny_kwargs(objective_weights=[1.0, 3.0]))
     sop._n_updates = UNFITTED_UPDATES
     fill_window(sop, [False, False])
     other, primary = judge(sop)
@@ -136,7 +136,7 @@ def test_an_unfitted_objective_is_warned_in_training_at_the_users_line(monkeypat
     monkeypatch.setattr(reward_learning, "UNFITTED_UPDATES", 300)
     monkeypatch.setattr(reward_learning, "UNFITTED_ROWS", 150)
     env = NoiseObjective(gym.make(CARTPOLE))
-    model = RLAP_MOP("MlpPolicy", env, planning_objectives=[1], planner="torch", **tiny_kwargs())
+    model = RLAP_MOP("MlpPolicy", env, planner="torch", **tiny_kwargs(planning_objectives=[1]))
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         model.learn(1000)
@@ -156,24 +156,13 @@ def test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs() -> None:
     (warning,) = [w for w in record if PLANNED_SHARE in str(w.message)]
     message = str(warning.message)
     assert model.planned_share_warned and model.total_planned_steps > 0.25 * 1100
-    assert "a planned step costs about 4.3 DDPG steps with the torch planner" in message
-    assert "benchmarks/planner_speed_result.txt" in message and "this model's searches: 8 x 3)" in message
-    assert "warm_generations=5 resumes the searches of consecutive planned steps: about 2.3 DDPG steps" in message
+    assert "evaluates the reward model and the critic on 8 x 3 candidate actions" in message
+    assert "rlap/planner_ms" in message and "rlap/planned_fraction counts the plans executed" in message
     assert "raise danger_fraction (now 0.05" in message and "state_bounds" in message
+    assert "planner_kwargs=dict(warm_generations=5)" in message and "planner='torch'" not in message
+    assert "DDPG steps" not in message and "benchmarks/" not in message and "docs/" not in message
     line = learn_line(test_a_high_planned_share_is_warned_once_with_its_cost_and_knobs)
     assert (warning.filename, warning.lineno) == (__file__, line)
-
-
-def test_the_planned_share_alarm_prices_warm_started_searches_at_their_measured_cost() -> None:
-    kwargs = tiny_kwargs(danger_fraction=0.05, warm_generations=2)
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **kwargs)
-    with warnings.catch_warnings(record=True) as record:
-        warnings.simplefilter("always")
-        model.learn(1100, log_interval=1)
-    (message,) = [str(w.message) for w in record if PLANNED_SHARE in str(w.message)]
-    assert "a planned step costs about 2.3 DDPG steps with the torch planner" in message
-    assert "warm_generations=5, net_arch=[50]" in message and "resumed searches 2 generations" in message
-    assert "resumes the searches of consecutive" not in message  # the hint is for fresh searches only
 
 
 def test_a_planned_share_below_the_alarm_is_not_warned() -> None:
@@ -194,14 +183,14 @@ def test_the_planned_share_is_judged_over_at_least_the_stated_steps() -> None:
             model._warn_planned_share()
         return [str(w.message) for w in record]
 
-    assert window(rlap.PLANNED_SHARE_STEPS - 1, rlap.PLANNED_SHARE_STEPS - 1) == []  # too few steps yet
+    assert window(decision.PLANNED_SHARE_STEPS - 1, decision.PLANNED_SHARE_STEPS - 1) == []  # too few steps yet
     assert window(1, 0) != []  # summed with the window before: about 100 % planned
     assert window(1000, 1000) == []  # warned once per model
     model.planned_share_warned = False
     assert window(800, 100, rejected=100) == [] and window(400, 50, rejected=40) == []  # 24 % of 1200 steps
     (message,) = window(1000, 200, rejected=100)  # rejected plans were searched too: 30 %
-    assert "RLAP planned at 30% of the last 1000 steps" in message
-    assert "23.9 DDPG steps with the pymoo planner" in message and "planner='torch'" in message
+    assert "RLAP searched a plan at 30% of the last 1000 steps" in message
+    assert "planner='torch' or planner_kwargs=dict(warm_generations=5)" in message
 
 
 def test_objective_conflict_tells_agreeing_objectives_from_a_trade_off() -> None:
@@ -224,6 +213,46 @@ def test_the_blind_probe_runs_at_every_eighth_planning_call_and_counts_over_the_
     assert model._probed_states == 3 * 2  # calls 0, 8 and 16, two states each
     fractions = [value for key, value in model._reward_fit_stats().items() if "blind_fraction" in key]
     assert fractions and all(0.0 <= value <= 1.0 for value in fractions)
+
+
+def test_a_poor_fit_of_an_objective_that_no_longer_varies_says_so() -> None:
+    """A mastered task: objective 0 earns about the same reward at every held-back step (the inverted double
+    pendulum's 9.35), so its fit R^2 is far below 0 while nothing is wrong with the model."""
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
+    model._n_updates = reward_learning.UNFITTED_UPDATES
+    model.reward_model.update_statistics(np.random.default_rng(0).uniform(0.0, 1.0, size=(500, 2)))
+    rng = np.random.default_rng(1)
+    model._fit_window.clear()
+    for _ in range(FIT_WINDOW):
+        truth = np.array([[rng.normal(0, 1e-4), rng.normal()]])  # objective 0 settled
+        model._fit_window.append((truth + np.array([[rng.normal(0, 1e-2), 0.0]]), truth))
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        model._warn_unfitted(model.fit_quality(), *model._optimised_objectives(), *model._primary_objectives())
+    (message,) = [str(w.message) for w in record]
+    assert "fits objective 0 poorly" in message and "no longer varies" in message and UNFITTED not in message
+    assert model.fit_quality()["rlap/fit_r2_obj0"] < -1
+
+
+def test_blindness_is_warned_only_once_it_holds() -> None:
+    """A young model blind in one window (as near 1 k steps on a new task) is not warned; one blind in two windows
+    in a row after the stated updates is, once."""
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs())
+
+    def window(fraction: float, updates: int) -> list[str]:
+        model._n_updates = updates
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            model._warn_blind({"rlap/blind_fraction_obj1": fraction})
+        return [str(w.message) for w in record]
+
+    young = reward_learning.BLIND_UPDATES - 1
+    assert window(1.0, young) == [] and window(1.0, young) == []  # young
+    assert window(1.0, 3000) == [] and window(0.0, 3000) == []  # once, then seeing again: not held
+    assert window(0.9, 3000) == []
+    (message,) = window(0.8, 3000)
+    assert "blind to objective 1" in message and "80%" in message
+    assert window(1.0, 3000) == [] and window(1.0, 3000) == []  # warned once
 
 
 class _Windows(KVWriter):

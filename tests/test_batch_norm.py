@@ -110,11 +110,12 @@ def test_batch_norm_in_every_network_trains_in_every_mode(cls) -> None:
     states and the trust estimate's pass over the buffer run with the batch statistics frozen, so they neither
     fail (BatchNorm refuses a batch of one in training mode) nor move the running statistics."""
     for planning in ("paper", "guarded", "auto"):
-        kwargs = tiny_kwargs(planner="torch", planning=planning, trust_freq=200, trust_window=100)
+        kwargs = tiny_kwargs(planner="torch", planning=planning)
         kwargs["policy_kwargs"] = dict(net_arch=[16], features_extractor_class=BatchNormFeatures)
         if cls is RLAP_MOP_SAC:
             kwargs.pop("action_noise")
         model = cls("MlpPolicy", CARTPOLE, **kwargs)
+        model.critic_trust.freq, model.critic_trust.window = 200, 100
         model.learn(600)
         assert model.total_planned_steps > 0 and np.isfinite(model.critic_trust.value)  # estimated
         norm = model.reward_model.features_extractor.norm

@@ -26,7 +26,7 @@ from sb3_rlap.experiments.benchmark.settings import parse_set, resolve_hyperpara
 from sb3_rlap.experiments.benchmark.stats import cohens_d, compare, mark, mean_std, welch
 
 ENV = "sb3_rlap/MOCartPole-v0"
-CHEAP_PLANNER = ["--set", "n_generations=3", "--set", "population_size=8"]
+CHEAP_PLANNER = ["--set", "planner_kwargs={n_generations: 3, population_size: 8}"]
 REPS = 100  # bootstrap resamples: enough to test the statistics, cheap
 
 
@@ -171,23 +171,25 @@ def test_table_has_palpation_v2s_second_success_rate() -> None:
 
 # ------------------------------------------------------------------------------------- hyperparameters
 def test_set_goes_to_the_algorithms_that_take_it(tmp_path) -> None:
-    overrides = parse_set(["n_candidates=3", "reward_transform=none", "batch_size=32", "msd_coef=0", "tau=1e-2"])
+    overrides = parse_set(
+        ["planner_kwargs={n_candidates: 3}", "reward_transform=none", "batch_size=32", "msd_coef=0", "tau=1e-2"]
+    )
     assert overrides["tau"] == 0.01 and overrides["reward_transform"] == "none"
     params, _ = resolve_hyperparams(["ddpg", "rlap_sop", "rlap_mop"], ENV, None, overrides, critic_lr=2.5e-5)
-    assert params["rlap_mop"]["n_candidates"] == 3 and "n_candidates" not in params["rlap_sop"]
+    assert params["rlap_mop"]["planner_kwargs"] == {"n_candidates": 3} and "planner_kwargs" not in params["ddpg"]
     assert params["rlap_sop"]["reward_transform"] == "none" and "reward_transform" not in params["ddpg"]
     assert "msd_coef" not in params["ddpg"] and params["ddpg"]["batch_size"] == 32
     assert all(p["learning_rate"] == 2.5e-5 for p in params.values())
     with pytest.raises(ValueError, match="no selected algorithm"):
-        resolve_hyperparams(["ddpg"], ENV, None, {"n_generations": 3})
+        resolve_hyperparams(["ddpg"], ENV, None, {"planner_kwargs": {"n_generations": 3}})
     with pytest.raises(ValueError, match="--seeds"):
         parse_set(["seed=3"])
     # A shared file: each algorithm takes what it accepts; a per-algorithm file: the others keep the package's.
     shared = tmp_path / "shared.yml"
-    shared.write_text("default:\n  n_timesteps: 500\n  batch_size: 16\n  n_candidates: 2\n")
+    shared.write_text("default:\n  n_timesteps: 500\n  batch_size: 16\n  planner_kwargs: {n_candidates: 2}\n")
     params, _ = resolve_hyperparams(["ddpg", "rlap_mop"], ENV, str(shared))
     assert params["ddpg"] == {"n_timesteps": 500, "batch_size": 16}
-    assert params["rlap_mop"]["n_candidates"] == 2
+    assert params["rlap_mop"]["planner_kwargs"] == {"n_candidates": 2}
     per_algo = tmp_path / "per_algo.yml"
     per_algo.write_text("rlap_mop:\n  sb3_rlap/MOCartPole-v0:\n    n_timesteps: 700\n")
     params, sources = resolve_hyperparams(["ddpg", "rlap_mop"], ENV, str(per_algo))
@@ -199,7 +201,9 @@ def test_set_goes_to_the_algorithms_that_take_it(tmp_path) -> None:
 def test_max_er_and_evaluation_leave_training_alone() -> None:
     env = gym.make(ENV)
     assert max_discounted_return(env) == pytest.approx(2 * (1 - 0.99**200) / 0.01)  # 173.2
-    model = RLAP_MOP("MlpPolicy", env, seed=0, population_size=8, n_generations=2, n_candidates=2, device="cpu")
+    model = RLAP_MOP(
+        "MlpPolicy", env, seed=0, planner_kwargs=dict(population_size=8, n_generations=2, n_candidates=2), device="cpu"
+    )
     envs, seeds = [gym.make(ENV) for _ in range(2)], [10_000, 10_001]
     rng_state = model.planner_rng.bit_generator.state
     inference_state = model.inference_planner_rng.bit_generator.state
@@ -238,7 +242,9 @@ def test_crash_in_one_run_keeps_the_others_and_a_rerun_retries_it(tmp_path, caps
     out = tmp_path / "crash"
     argv = ["--env", ENV, "--algos", "ddpg", "rlap_mop", "--seeds", "1", "--timesteps", "100"]
     argv += ["--eval-episodes", "2", "--jobs", "1", "--bootstrap-reps", str(REPS), "--out", str(out), *CHEAP_PLANNER]
-    assert main([*argv, "--set", "n_candidates=1000"]) == 1  # valid for DDPG (not its key), invalid for MOP
+    assert (
+        main([*argv, "--set", "planner_kwargs={n_candidates: 1000}"]) == 1
+    )  # valid for DDPG (not its key), invalid for MOP
     assert "FAILED rlap_mop_seed0" in capsys.readouterr().err
     assert "n_candidates" in (out / "runs" / "rlap_mop_seed0.error.txt").read_text()
     summary = json.loads((out / "summary.json").read_text())
@@ -304,7 +310,7 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
             assert row["training_failures"] <= row["training_episodes"]
     assert summary["comparisons"]["ER"]["ddpg"]["mark"] in ("+", "=", "-")  # not "" (undefined)
     assert "d" in summary["comparisons"]["ER"]["ddpg"] and summary["comparisons"]["failures_per_1000_steps"]["ddpg"]
-    assert summary["algorithms"]["rlap_mop"]["hyperparams"]["n_generations"] == 3
+    assert summary["algorithms"]["rlap_mop"]["hyperparams"]["planner_kwargs"]["n_generations"] == 3
     assert summary["settings"]["code"] == code_digest() and summary["settings"]["executor"] == "local"
     robust = summary["rliable"]
     assert robust["bootstrap"]["reps"] == REPS and set(robust["iqm"]) == {"ddpg", "rlap_mop"}
@@ -352,10 +358,3 @@ def test_end_to_end_writes_the_report_and_resumes(tmp_path, capsys) -> None:
     assert rerun["code"] != "0123456789ab" and rerun["curve"] == record["curve"]  # seeded: the same run again
     assert os.path.getmtime(out / "runs" / "ddpg_seed0.json") == mtimes["ddpg_seed0.json"]
     assert json.loads((out / "summary.json").read_text())["settings"]["accepted_stale_runs"] == {}
-
-
-def test_the_audit_gate_needs_the_audit(tmp_path, capsys) -> None:
-    argv = ["--env", "sb3_rlap/MOCartPole-v1", "--algos", "rlap_mop", "--seeds", "1", "--out", str(tmp_path)]
-    assert main([*argv, "--audit-gate"]) == 2
-    assert "--audit-freq" in capsys.readouterr().err
-    assert not os.listdir(tmp_path)  # refused before any run

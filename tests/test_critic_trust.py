@@ -7,11 +7,12 @@ import pytest
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.planners import MultiObjectivePlanner, PlanResult
-from sb3_rlap.rlap.critic_trust import MIN_TRANSITIONS, CriticTrust, realised_returns
-from sb3_rlap.rlap.decision import NO_GUARDS
+from sb3_rlap.rlap.critic_trust import MIN_TRANSITIONS, CriticTrust, hardly_differ, realised_returns
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 GAMMA = 0.9
@@ -52,114 +53,102 @@ def test_realised_returns_keep_the_newest_window_across_the_wrap() -> None:
     assert sorted(newest) == list(range(55, 70))
 
 
-def trust_from(q_of_return: int, episodes: int = 20) -> CriticTrust:
-    """The trust of a critic whose value is ``q_of_return`` times the transition's realised return."""
+def trust_from(q_of_return: int, episodes: int = 20, rewards=None) -> CriticTrust:
+    """The trust of a critic whose value is ``q_of_return`` times the transition's realised return (``rewards``:
+    a function of the rng giving each episode's 10 rewards; default uniform)."""
     rng = np.random.default_rng(0)
-    buffer = buffer_of([(list(rng.uniform(0, 1, 10)), False) for _ in range(episodes)], size=512)
+    draw = rewards or (lambda rng: list(rng.uniform(0, 1, 10)))
+    buffer = buffer_of([(draw(rng), False) for _ in range(episodes)], size=512)
     found = realised_returns(buffer, 10_000, GAMMA)
     truth = dict(zip(found.rows.tolist(), found.returns.tolist()))
 
     def q_value(obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.tensor([q_of_return * truth[int(row)] for row in obs[:, 0]])
 
-    trust = CriticTrust(window=MIN_TRANSITIONS * 2, freq=10, threshold=0.5)
-    trust.update(7, buffer, GAMMA, q_value, lambda obs: obs * 0, lambda obs: obs, th.device("cpu"))
+    trust = CriticTrust(window=MIN_TRANSITIONS * 2, freq=10, threshold=0.5, exit_threshold=0.5)
+    identity = lambda array: array  # noqa: E731
+    trust.update(7, buffer, GAMMA, q_value, lambda obs: obs * 0, identity, identity, th.device("cpu"))
     return trust
 
 
 def test_a_critic_that_ranks_as_the_returns_is_trusted_and_its_opposite_is_not() -> None:
     right, wrong = trust_from(1), trust_from(-1)
-    assert right.value == pytest.approx(1.0) and right.estimates["r2"] == pytest.approx(1.0)
-    assert right.trusted and right.estimated_at == 7
-    assert wrong.estimates["rank"] == pytest.approx(-1.0) and wrong.value < -1 and not wrong.trusted
+    assert right.value == pytest.approx(1.0) and right.trusted and right.estimated_at == 7
+    assert wrong.value == pytest.approx(-1.0) and not wrong.trusted
     assert not right.due(16) and right.due(17)
 
 
 def test_too_few_completed_transitions_give_no_estimate_and_no_trust() -> None:
     trust = trust_from(1, episodes=MIN_TRANSITIONS // 10 - 1)
-    assert np.isnan(trust.value) and not trust.trusted
+    assert np.isnan(trust.value) and not trust.trusted and not trust.estimated
 
 
-def test_bad_trust_arguments_fail_at_construction() -> None:
-    with pytest.raises(ValueError, match="trust_window"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_window=10))
-    with pytest.raises(ValueError, match="trust_threshold"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_threshold=float("nan")))
+def test_returns_that_hardly_differ_give_no_estimate_and_keep_the_trust() -> None:
+    """A task mastered: every episode reaches its time limit with about the same reward at every step (as the
+    inverted double pendulum's 9.35 per step), its tail bootstrapped by a critic near the true value, so the
+    realised returns differ by the critic's noise alone: no estimate, and the trust stays as it was."""
+    rng = np.random.default_rng(0)
+    buffer = buffer_of([(list(9.35 + rng.normal(0, 0.01, 10)), True) for _ in range(20)], size=512)
+    noise = th.as_tensor(rng.normal(0, 0.5, 1000), dtype=th.float32)
+    critic = lambda obs, actions: 9.35 / (1 - GAMMA) + noise[: len(obs)]  # noqa: E731
+    trust = CriticTrust(window=MIN_TRANSITIONS * 2, threshold=0.8, exit_threshold=0.5)
+    identity = lambda array: array  # noqa: E731
+    trust.record(0.9)
+    trust.update(7, buffer, GAMMA, critic, lambda obs: obs * 0, identity, identity, th.device("cpu"))
+    assert np.isnan(trust.value) and trust.trusted  # the last state kept
+    assert not hardly_differ(realised_returns(buffer_of([([1.0] * 10, False)] * 20, size=512), 200, GAMMA).returns)
 
 
 def test_auto_guards_only_while_the_critic_is_trusted() -> None:
     model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto"))
-    assert model.guards() is NO_GUARDS  # no estimate yet: the paper's behaviour
-    model.critic_trust.estimates["r2"] = 0.6
-    assert model.guards().plan_acceptance == "q" and model.guards().imitation_filter == "q"
-    model.critic_trust.estimates["r2"] = 0.4
-    assert model.guards() is NO_GUARDS
+    assert not model.guarded()  # no estimate yet: the paper's behaviour (DDPG's rule)
+    model.critic_trust.record(0.85)
+    assert model.guarded()
+    model.critic_trust.record(0.4)
+    assert not model.guarded()
     guarded = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
-    assert guarded.guards().plan_acceptance == "q"  # whatever the trust
+    guarded.critic_trust.record(-1.0)
+    assert guarded.guarded()  # whatever the trust
+    assert not RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="paper")).guarded()
 
 
-def test_auto_with_imitation_filter_off_imitates_only_while_the_critic_is_not_trusted() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", imitation_filter="all"))
-    model.learn(200)
-    assert len(model.planned_pairs) > 0
-    model.critic_trust.estimates["r2"] = 0.4  # not trusted: the paper's imitation
-    assert model._planned_batch() is not None
-    model.critic_trust.estimates["r2"] = 0.6  # trusted: the guards, and no imitation
-    assert model.guards().plan_acceptance == "q" and model._planned_batch() is None
-
-
-def test_trust_unestimated_keeps_the_guards_until_the_first_estimate() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_unestimated=True))
-    assert np.isnan(model.critic_trust.value) and model.guards().plan_acceptance == "q"
-    model.critic_trust.estimates["r2"] = 0.4  # measured, and not trusted: the paper's behaviour
-    assert model.guards() is NO_GUARDS
-    model.critic_trust.estimates["r2"] = float("nan")  # too few completed episodes again
-    assert model.guards().imitation_filter == "q"
-
-
-def test_trust_exit_threshold_keeps_the_trust_through_a_dip() -> None:
-    model = RLAP_MOP(
-        "MlpPolicy",
-        CARTPOLE,
-        **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8, trust_exit_threshold=0.5),
-    )
-    trust = model.critic_trust
-    for rank, trusted in (
-        (0.7, False),
-        (0.85, True),
-        (0.6, True),
-        (float("nan"), False),
-        (0.6, True),
-        (0.4, False),
-        (0.6, False),
-        (0.8, True),
-    ):
-        trust.record({"rank": rank, "r2": 0.0})
+def test_the_trust_holds_through_a_dip_above_the_exit_threshold() -> None:
+    trust = CriticTrust(threshold=0.8, exit_threshold=0.5)
+    for rank, trusted in ((0.7, False), (0.85, True), (0.6, True), (float("nan"), True), (0.4, False), (0.6, False)):
+        trust.record(rank)
         assert trust.trusted is trusted, rank
-        assert (model.guards() is NO_GUARDS) is not trusted
-    plain = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8))
-    for rank in (0.85, 0.6):
-        plain.critic_trust.record({"rank": rank, "r2": 0.0})
-    assert not plain.critic_trust.trusted  # without an exit threshold one low estimate ends the trust
-    with pytest.raises(ValueError, match="trust_exit_threshold"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_threshold=0.5, trust_exit_threshold=0.6))
+    with pytest.raises(ValueError, match="exit_threshold"):
+        CriticTrust(threshold=0.5, exit_threshold=0.6)
 
 
 def test_auto_estimates_in_training_logs_and_saves_the_trust(tmp_path) -> None:
-    model = RLAP_MOP(
-        "MlpPolicy",
-        CARTPOLE,
-        **tiny_kwargs(planning="auto", trust_freq=200, trust_window=200, trust_exit_threshold=0.3),
-    )
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto"))
+    model.critic_trust.window, model.critic_trust.freq = 200, 200
     model.learn(1000)
     assert model.critic_trust.estimated_at == 800
     assert np.isfinite(model.critic_trust.value)
     stats = model._decision_stats()
-    assert stats["rlap/critic_trust"] == model.critic_trust.value
+    assert stats["rlap/critic_trust_rank"] == model.critic_trust.value
     assert stats["rlap/guards_in_force"] == float(model.critic_trust.trusted)
     model.save(tmp_path / "auto")
     loaded = RLAP_MOP.load(tmp_path / "auto")
     assert loaded.critic_trust == model.critic_trust
+
+
+def test_the_estimate_reads_the_rewards_on_the_critics_scale_under_vec_normalize(monkeypatch) -> None:
+    """With VecNormalize(norm_reward=True) the critic learns scaled rewards: the realised returns are scaled as
+    its minibatches scale them, then ranked against Q."""
+    env = VecNormalize(make_vec_env(CARTPOLE, n_envs=1, seed=0), norm_obs=False, norm_reward=True)
+    model = RLAP_MOP("MlpPolicy", env, **tiny_kwargs(planning="auto"))
+    model.critic_trust.window, model.critic_trust.freq = 200, 200
+    seen: list[np.ndarray] = []
+    normalize = env.normalize_reward
+    monkeypatch.setattr(env, "normalize_reward", lambda reward: seen.append(reward) or normalize(reward))
+    model.learn(600)
+    assert seen and np.isfinite(model.critic_trust.value)
+    found = realised_returns(model.replay_buffer, 200, model.gamma, normalize)
+    raw = realised_returns(model.replay_buffer, 200, model.gamma)
+    assert not np.allclose(found.returns, raw.returns)  # the scaled returns, not the raw ones
 
 
 class FixedPlanner(MultiObjectivePlanner):
@@ -186,13 +175,3 @@ def test_predict_with_planning_follows_the_models_guards(planning: str) -> None:
     assert np.allclose(unguarded, high)
     expected = np.where(prefers_plan.numpy()[:, None], high, own) if planning == "guarded" else unguarded
     assert np.allclose(planned, expected)
-
-
-def test_the_rank_estimate_can_drive_the_guard_instead() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="auto", trust_estimate="rank", trust_threshold=0.8))
-    model.critic_trust.estimates.update(rank=0.85, r2=-1.0)
-    assert model.critic_trust.value == 0.85 and model.guards().plan_acceptance == "q"
-    model.critic_trust.estimates.update(rank=0.75, r2=0.99)
-    assert model.guards() is NO_GUARDS
-    with pytest.raises(ValueError, match="trust_estimate"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_estimate="spread"))

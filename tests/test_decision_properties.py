@@ -114,7 +114,6 @@ def cases(draw) -> dict:
         obs=obs,
         plans=draw(arrays(np.float32, (n_envs, len(low)), elements=awkward)),
         planning=draw(st.sampled_from(["paper", "guarded"])),
-        trust_region=draw(st.sampled_from([None, 0.3])),
     )
 
 
@@ -127,12 +126,9 @@ def _model(case: dict) -> RLAP_MOP:
         state_bounds=case["bounds"],
         planner=FixedPlanner,
         planning=case["planning"],
-        trust_region=case["trust_region"],
         learning_starts=0,
         buffer_size=10,
-        population_size=4,
-        n_generations=1,
-        n_candidates=1,
+        planner_kwargs=dict(population_size=4, n_generations=1, n_candidates=1),
         policy_kwargs=dict(net_arch=[4]),
         seed=0,
         device="cpu",
@@ -187,8 +183,7 @@ def test_training_actions_are_in_the_box_or_the_base_algorithm_s(case: dict) -> 
 
     planned = ~_same(buffer_action, base_buffer)
     assert not (planned & ~loose).any()  # only a state that can be planned is given the planner's action
-    if case["trust_region"] is None:
-        np.testing.assert_array_equal(buffer_action[planned], clipped[planned])  # the plan, clipped
+    np.testing.assert_array_equal(buffer_action[planned], clipped[planned])  # the plan, clipped
     assert (np.abs(buffer_action[planned]) <= 1.0).all()
     assert _same(action[~planned], base_action[~planned]).all()  # elsewhere SB3's action, untouched
     assert _in_box(action[planned], case["low"], case["high"]).all()  # the env gets the box
@@ -196,7 +191,7 @@ def test_training_actions_are_in_the_box_or_the_base_algorithm_s(case: dict) -> 
     assert _in_box(action[finite], case["low"], case["high"]).all() and (np.abs(buffer_action[finite]) <= 1).all()
     # Every state in danger that could not be planned is a fallback, counted.
     assert (danger & ~loose).sum() <= model.planner_fallbacks <= (danger & ~strict).sum()
-    if case["planning"] == "paper" and case["trust_region"] is None:  # every other plan is executed
+    if case["planning"] == "paper":  # every other plan is executed
         assert model.planner_fallbacks + model.total_planned_steps == danger.sum()
         assert not (strict & ~planned & ~_same(clipped, base_buffer)).any()
     assert model.total_planned_steps == len(model.planned_pairs) <= loose.sum()
@@ -231,7 +226,6 @@ def test_a_nan_plan_falls_back_to_the_policy_and_is_counted() -> None:
         obs=np.array([[0.95], [0.0]], np.float32),  # the first in danger
         plans=np.array([[np.nan], [np.nan]], np.float32),
         planning="paper",
-        trust_region=None,
     )
     model = _model(case)
     model._last_obs = case["obs"].copy()

@@ -61,7 +61,18 @@ def local_ray():
 def test_ray_gives_the_local_pools_results_and_isolates_a_failing_run(local_pool, local_ray, tmp_path, capsys) -> None:
     out = tmp_path / "bench"
     # n_candidates = 1000 is more than RLAP-MOP's population: its runs fail; DDPG does not take the key.
-    argv = [*ARGV, "--algos", "ddpg", "rlap_mop", "--set", "n_candidates=1000", "--executor", "ray", "--out", str(out)]
+    argv = [
+        *ARGV,
+        "--algos",
+        "ddpg",
+        "rlap_mop",
+        "--set",
+        "planner_kwargs={n_candidates: 1000}",
+        "--executor",
+        "ray",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 1
     assert _per_seed(out) == local_pool  # the same seeds, bit for bit, whichever executor ran them
     for seed in (0, 1):

@@ -182,16 +182,16 @@ def test_bases_out_of_order_fail_where_the_class_is_defined_with_the_order() -> 
 def test_the_hooks_are_abstract() -> None:
     from sb3_rlap.rlap import RLAP, TD3Updates
 
-    assert {"_make_planner", "_critic_value"} <= RLAP.__abstractmethods__
+    assert {"_planner_arguments", "_critic_value"} <= RLAP.__abstractmethods__
 
     class NoPlannerSide(TD3Updates, DDPG):
         pass
 
-    with pytest.raises(TypeError, match="abstract method _make_planner"):
+    with pytest.raises(TypeError, match="abstract method _planner_arguments"):
         NoPlannerSide("MlpPolicy", CARTPOLE, **tiny_kwargs())
 
 
-def test_planner_class_replaces_the_backend() -> None:
+def test_a_planner_class_or_factory_replaces_the_built_in_planners() -> None:
     import functools
 
     from sb3_rlap.planners import MultiObjectivePlanner, PlanResult, SingleObjectivePlanner
@@ -208,15 +208,16 @@ def test_planner_class_replaces_the_backend() -> None:
     class CentreSOP(Centre, SingleObjectivePlanner):
         pass
 
-    for cls, planner_class in (
+    for cls, planner in (
         (RLAP_MOP, CentreMOP),
         (RLAP_SOP, CentreSOP),
         (RLAP_MOP, functools.partial(CentreMOP)),  # a factory is built the same way
     ):
-        model = cls("MlpPolicy", CARTPOLE, planner=planner_class, **tiny_kwargs()).learn(200)
+        model = cls("MlpPolicy", CARTPOLE, planner=planner, **tiny_kwargs()).learn(200)
+        assert model.planner_class is planner
         assert type(model.planner) in (CentreMOP, CentreSOP) and model.total_planned_steps > 0
         assert not model.planned_pairs.pairs()[1].any()  # every stored plan is the planner's zero action
     with pytest.raises(TypeError, match=r"must build a sb3_rlap\.planners\.Planner"):
         RLAP_MOP("MlpPolicy", CARTPOLE, planner=lambda **arguments: object(), **tiny_kwargs())
-    with pytest.raises(TypeError, match="planner_class must be"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, planner="torch", **tiny_kwargs())
+    with pytest.raises(TypeError, match="planner must be one of"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner=3, **tiny_kwargs())

@@ -73,13 +73,13 @@ def test_learns_with_the_planner_on_three_objectives(trained):
     assert not th.allclose(actor_params(model), holder["initial_actor"])  # the actor was trained
     assert model.current_msd_coef > 1.0  # lambda grew with the finished episodes
 
-    assert model.planning_objectives == PLANNING_OBJECTIVES
+    assert model.planner_kwargs["planning_objectives"] == PLANNING_OBJECTIVES
     assert model.planner.planning_objectives == PLANNING_OBJECTIVES
     assert model.reward_dim == 4  # the reward model still fits all four objectives
     problems = holder["problems"]
     assert len(problems) == model.total_planned_steps  # one NSGA-II run per planned step (pymoo backend)
     assert all(p["n_obj"] == 3 for p in problems)
-    assert all(p["evaluations"] == model.n_generations for p in problems)
+    assert all(p["evaluations"] == model.planner.n_generations for p in problems)
     # NSGA-II compared exactly the reward model's outputs 0, 1, 2 (never ra, index 3).
     assert max(p["max_error"] for p in problems) < 1e-5
 

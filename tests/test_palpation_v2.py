@@ -61,7 +61,9 @@ def test_v2_keeps_v1s_physics_and_bounds_no_raw_dimension() -> None:
 
 
 def test_rlap_plans_on_the_env_features() -> None:
-    model = RLAP_MOP("MlpPolicy", "sb3_rlap/Palpation-v2", planner="torch", n_generations=2, seed=0)
+    model = RLAP_MOP(
+        "MlpPolicy", "sb3_rlap/Palpation-v2", planner="torch", planner_kwargs=dict(n_generations=2), seed=0
+    )
     base = model.env.envs[0].unwrapped  # type: ignore[union-attr]
     assert model.danger_region.feature_bounds is not None
     obs = np.zeros((2, 7), dtype=np.float32)

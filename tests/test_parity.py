@@ -109,28 +109,14 @@ def test_parity_holds_with_several_envs_and_gradient_steps(case: str, scale: str
     assert calls and set(calls) == {per_call if per_call > 0 else settings.get("train_freq", 1) * n_envs}
 
 
-def test_plans_neither_executed_nor_imitated_leave_td3_bit_for_bit() -> None:
-    """Planning itself draws only from RLAP's own streams (torch planner): TD3 with plans that are made and
-    stored but neither executed nor imitated is still SB3's TD3."""
-    ours = RLAP_MOP_TD3(
-        "MlpPolicy",
-        CARTPOLE,
-        execute_plans=False,
-        msd_coef=0.0,
-        planner="torch",
-        population_size=8,
-        n_generations=2,
-        **_base_kwargs(TD3),
-    )
-    theirs = TD3("MlpPolicy", CARTPOLE, **_base_kwargs(TD3))
-    _assert_bitwise_equal(_trained(ours), _trained(theirs))
-    assert ours.total_planned_steps > 0
-
-
 def test_the_parity_tests_can_fail() -> None:
     """With imitation on, the same run is no longer SB3's: the comparison above sees a change to the networks."""
     ours = RLAP_MOP_TD3(
-        "MlpPolicy", CARTPOLE, planner="torch", population_size=8, n_generations=2, **_base_kwargs(TD3)
+        "MlpPolicy",
+        CARTPOLE,
+        planner="torch",
+        planner_kwargs=dict(population_size=8, n_generations=2),
+        **_base_kwargs(TD3),
     )
     theirs = TD3("MlpPolicy", CARTPOLE, **_base_kwargs(TD3))
     with pytest.raises(AssertionError, match="differ from SB3's"):

@@ -10,7 +10,9 @@ from sb3_rlap import RLAP_MOP, PlannerAuditCallback
 from sb3_rlap.rlap.planner_audit import copy_env, summarize
 
 ENV = "sb3_rlap/MOCartPole-v1"
-SMALL = dict(planner="torch", learning_starts=100, n_generations=3, policy_kwargs=dict(net_arch=[16]))
+SMALL = dict(
+    planner="torch", learning_starts=100, planner_kwargs=dict(n_generations=3), policy_kwargs=dict(net_arch=[16])
+)
 
 
 def audited_model(horizon: int) -> tuple[RLAP_MOP, PlannerAuditCallback]:
@@ -105,40 +107,6 @@ def test_a_copy_goes_on_from_the_same_state(env_id: str) -> None:
         assert not np.array_equal(naive.step(push)[0], expected[0])
 
 
-def test_the_gate_shuts_imitation_after_a_window_where_the_plans_lose_and_opens_it_again() -> None:
-    from stable_baselines3.common.logger import configure
-
-    model = RLAP_MOP("MlpPolicy", ENV, seed=0, **SMALL)
-    callback = PlannerAuditCallback(audit_freq=100, n_states=4, horizon=1, gate_imitation=True)
-    callback.init_callback(model)
-    model.set_logger(configure(None, []))
-    model.env.reset()  # type: ignore[union-attr]
-    assert model.planned_pairs is not None
-    model.planned_pairs.add(np.zeros((1, 4), dtype=np.float32), np.ones((1, 1), dtype=np.float32))
-    assert model._planned_batch() is not None  # open at the start: the paper's imitation
-    # The falling pole of the first test: +80 N saves it, -80 N does not. A plan of -1 against pi(s) = +1 loses.
-    audit_from(model, callback, [0.299, 0.2, 0.0, 0.0], plan=-1.0, own=1.0)
-    callback._dump()
-    assert model.imitation_gated_off and model._planned_batch() is None and callback.gate_history == [0.0]
-    callback._dump()  # a window without evidence keeps the gate
-    assert model.imitation_gated_off and callback.gate_history == [0.0, 0.0]
-    audit_from(model, callback, [0.299, 0.2, 0.0, 0.0], plan=1.0, own=-1.0)
-    callback._dump()
-    assert not model.imitation_gated_off and model._planned_batch() is not None
-    assert callback.gate_history == [0.0, 0.0, 1.0]
-
-
-def test_the_gate_is_off_unless_asked_and_opens_when_training_ends() -> None:
-    model = RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL)
-    callback = PlannerAuditCallback(audit_freq=200, n_states=8, gate_imitation=True)
-    model.learn(600, callback=callback)
-    assert len(callback.gate_history) >= 2 and set(callback.gate_history) <= {0.0, 1.0}
-    assert not model.imitation_gated_off  # a later learn() without the gate imitates as the paper does
-    plain = PlannerAuditCallback(audit_freq=200)
-    RLAP_MOP("MlpPolicy", ENV, seed=1, **SMALL).learn(400, callback=plain)
-    assert plain.gate_history == []
-
-
 def test_a_monitor_log_file_is_not_copied_and_its_counters_are(tmp_path) -> None:
     # SB3's Monitor(env, filename), what rl-zoo3 and most scripts train on, holds an open log file.
     import gymnasium as gym
@@ -175,7 +143,7 @@ def zoo_model(tmp_path, **hyperparams) -> RLAP_MOP:
     from sb3_rlap.experiments.zoo import default_config_file, register_with_rl_zoo3
 
     register_with_rl_zoo3()
-    small = dict(learning_starts=100, population_size=8, n_generations=2, planner="torch")
+    small = dict(learning_starts=100, planner_kwargs=dict(population_size=8, n_generations=2), planner="torch")
     experiment = ExperimentManager(
         argparse.Namespace(),
         "rlap_mop",
@@ -200,7 +168,12 @@ def test_the_audit_runs_on_rl_zoo3_and_make_vec_env_envs(tmp_path) -> None:
     zoo = zoo_model(tmp_path / "zoo", normalize=True)
     assert isinstance(zoo.env, VecNormalize) and zoo.env.venv.envs[0].results_writer is not None
     vec = make_vec_env(ENV, n_envs=2, seed=0, monitor_dir=str(tmp_path / "monitor"))
-    made = RLAP_MOP("MlpPolicy", VecMonitor(VecNormalize(vec)), seed=0, **{**SMALL, "population_size": 8})
+    made = RLAP_MOP(
+        "MlpPolicy",
+        VecMonitor(VecNormalize(vec)),
+        seed=0,
+        **{**SMALL, "planner_kwargs": dict(n_generations=3, population_size=8)},
+    )
     for model in (zoo, made):
         callback = PlannerAuditCallback(audit_freq=100, n_states=4, horizon=3)
         model.learn(300, callback=callback)

@@ -1,4 +1,5 @@
-"""The planning guards: execution off, trust region, acceptance by the critic, Q-filtered imitation."""
+"""The planning modes: the paper's (every plan executed and imitated) and the guards (acceptance by the critic,
+Q-filtered imitation)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 import torch as th
 
 from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3
-from sb3_rlap.rlap.decision import PLANNING_PRESETS
+from sb3_rlap.rlap.decision import PLANNING_MODES
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 
@@ -45,22 +46,6 @@ def test_the_paper_executes_every_plan() -> None:
     assert model.total_planned_steps == len(recorder.rows)
 
 
-def test_execution_off_stores_the_plans_but_executes_the_base_action() -> None:
-    model, recorder = trained(execute_plans=False)
-    executed, planned = stored(model, recorder), np.array(recorder.planned)
-    assert not np.allclose(executed, planned, atol=1e-3)
-    # ... and the planned pairs (for the MSD term) are the plans.
-    _, pairs = model.planned_pairs.pairs()
-    assert np.isclose(pairs[:, 0], planned[-1, 0], atol=1e-6).any()
-
-
-def test_the_trust_region_keeps_plans_near_the_policy() -> None:
-    model, recorder = trained(trust_region=0.1)
-    gap = np.abs(np.array(recorder.planned) - np.array(recorder.own))
-    assert gap.max() <= 0.1 + 1e-6
-    np.testing.assert_allclose(stored(model, recorder), np.array(recorder.planned), atol=1e-6)
-
-
 def test_acceptance_executes_only_plans_the_critic_prefers() -> None:
     from stable_baselines3.common.logger import KVWriter, Logger
 
@@ -73,7 +58,7 @@ def test_acceptance_executes_only_plans_the_critic_prefers() -> None:
         def write(self, key_values, key_excluded, step=0) -> None:
             self.rows.append((len(self.recorder.accepted), key_values.get("rlap/plan_rejected_fraction")))
 
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(plan_acceptance="q"))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
     recorder = model.plan_listener = Recorder(model)
     windows = Windows(recorder)
     model.set_logger(Logger(None, [windows]))
@@ -97,28 +82,16 @@ def test_acceptance_executes_only_plans_the_critic_prefers() -> None:
 
 
 def test_the_q_filter_drops_pairs_the_critic_does_not_prefer() -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(imitation_filter="q"))
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
     obs = th.zeros(2, 4)
     planned, actor = th.tensor([[0.5], [-0.5]]), th.tensor([[0.0], [0.0]])
     q = model._critic_value(obs, planned) > model._critic_value(obs, actor)
     term, _ = model._msd_term(actor, obs, planned)
     expected = model.current_msd_coef * ((actor - planned) ** 2).sum(dim=1).mul(q).mean()
     assert th.isclose(term, expected)
-    model.imitation_filter = "none"
+    model.planning = "paper"
     unfiltered, _ = model._msd_term(actor, obs, planned)
     assert th.isclose(unfiltered, model.current_msd_coef * th.tensor(0.25))
-
-
-def test_imitation_filter_off_trains_as_the_paper_without_imitation() -> None:
-    # "all" skips the MSD term and nothing else: the same run as msd_coef=0, plans still executed and stored.
-    off, _ = trained(imitation_filter="all")
-    zero, _ = trained(msd_coef=0.0)
-    paper, _ = trained()
-    assert len(off.planned_pairs) > 0 and off.current_msd_coef > 0
-    assert off._planned_batch() is None and paper._planned_batch() is not None
-    actor = lambda model: th.cat([p.flatten() for p in model.actor.parameters()])  # noqa: E731
-    assert th.equal(actor(off), actor(zero))
-    assert not th.equal(actor(off), actor(paper))
 
 
 def test_actions_are_judged_by_the_value_the_actor_maximises() -> None:
@@ -137,9 +110,8 @@ def test_actions_are_judged_by_the_value_the_actor_maximises() -> None:
 def test_the_default_is_the_paper_and_guarded_plans() -> None:
     kwargs = {key: value for key, value in tiny_kwargs().items() if key != "planning"}
     default = RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs)
-    assert default.planning == "paper" and default.plan_acceptance == "always" and default.imitation_filter == "none"
+    assert default.planning == "paper" and not default.guarded()
     model = RLAP_MOP("MlpPolicy", CARTPOLE, planning="guarded", **kwargs)
-    assert model.plan_acceptance == "q" and model.imitation_filter == "q"
     recorder = Recorder(model)
     model.plan_listener = recorder
     model.learn(300)
@@ -147,29 +119,14 @@ def test_the_default_is_the_paper_and_guarded_plans() -> None:
     assert len(accepted) and model.total_planned_steps == accepted.sum()
 
 
-def test_presets_and_their_overrides() -> None:
-    assert PLANNING_PRESETS["paper"]["plan_acceptance"] == "always"
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="paper", trust_region=0.2))
-    assert model.execute_plans and model.trust_region == 0.2 and model.imitation_filter == "none"
+def test_an_unknown_mode_fails_at_construction() -> None:
+    assert PLANNING_MODES == ("paper", "guarded", "auto")
+    with pytest.raises(ValueError, match="planning must be one of"):
+        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="safest"))
 
 
-@pytest.mark.parametrize(
-    "kwargs, match",
-    [
-        (dict(planning="safest"), "planning must be one of"),
-        (dict(trust_region=0.0), "trust_region must be > 0"),
-        (dict(plan_acceptance="maybe"), "plan_acceptance must be"),
-        (dict(imitation_filter="ensemble"), "imitation_filter must be"),
-    ],
-)
-def test_bad_guard_arguments_fail_at_construction(kwargs, match) -> None:
-    with pytest.raises(ValueError, match=match):
-        RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(**kwargs))
-
-
-def test_guards_survive_save_and_load(tmp_path) -> None:
-    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(trust_region=0.3, plan_acceptance="q", imitation_filter="q"))
+def test_the_mode_survives_save_and_load(tmp_path) -> None:
+    model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planning="guarded"))
     model.save(tmp_path / "model")
     loaded = RLAP_MOP.load(tmp_path / "model")
-    assert (loaded.trust_region, loaded.plan_acceptance, loaded.imitation_filter) == (0.3, "q", "q")
-    assert loaded.plan_listener is None
+    assert loaded.planning == "guarded" and loaded.guarded() and loaded.plan_listener is None

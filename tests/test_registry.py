@@ -50,8 +50,8 @@ def test_rlap_sop_on_td3_is_one_entry() -> None:
     entry = REGISTRY["rlap_sop_td3"]
     assert entry.cls is RLAP_SOP_TD3 and entry.reference == "rlap_mop_td3" and entry.label == "RLAP-SOP (TD3)"
     assert issubclass(RLAP_SOP_TD3, SingleObjectivePlanning) and issubclass(RLAP_SOP_TD3, TD3)
-    assert {"population_size", "objective_weights", "policy_delay"} <= accepted_keys("rlap_sop_td3")
-    assert "n_candidates" not in accepted_keys("rlap_sop_td3")  # RLAP-MOP's, not SOP's
+    assert {"planner_kwargs", "planner", "policy_delay"} <= accepted_keys("rlap_sop_td3")
+    assert "planner_kwargs" not in accepted_keys("td3")
 
 
 def test_rlap_sop_on_td3_learns_plans_and_round_trips(tmp_path) -> None:
@@ -108,7 +108,8 @@ assert rl_zoo3.ALGOS["rlap_mop_toy"] is RLAP_MOP_TOY and "rlap_mop_toy" in rl_zo
 choices = next(action for action in build_parser()._actions if action.dest == "algos").choices
 assert "rlap_mop_toy" in choices and ALGO_LABELS["rlap_mop_toy"] == "toy" and REFERENCE_OF["rlap_mop_toy"] == "rlap_mop"
 assert ".. autoclass:: sb3_rlap.RLAP_MOP_TOY" in runpy.run_path(sys.argv[1])["algorithm_directives"]()
-model = RLAP_MOP_TOY("MlpPolicy", "sb3_rlap/MOCartPole-v0", learning_starts=20, population_size=8, n_generations=2)
+small = dict(population_size=8, n_generations=2)
+model = RLAP_MOP_TOY("MlpPolicy", "sb3_rlap/MOCartPole-v0", learning_starts=20, planner_kwargs=small)
 model.learn(60)
 print("the toy variant is known everywhere")
 """

@@ -15,6 +15,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.common.reward_model import resolve_targets
 from sb3_rlap.common.wrappers import BoundProximityObjectives, UnitLinearReward
+from sb3_rlap.rlap import reward_learning
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 GRID = np.linspace(-1.0, 1.0, 21, dtype=np.float32)[:, None]
@@ -140,8 +141,8 @@ def test_blind_model_is_caught_and_a_good_one_is_not() -> None:
     first = blind.reward_model.net[0]
     with th.no_grad():
         first.weight[:, -1] = 0.0  # the action input (the last column) no longer reaches the outputs
-    for group in blind.reward_model.optimizer.param_groups:
-        group["lr"] = 0.0
+    blind.reward_learning_rate = 0.0
+    blind._n_updates = reward_learning.BLIND_UPDATES  # past the young model's wait: blindness now is the model's
     from stable_baselines3.common.logger import KVWriter, Logger
 
     class Windows(KVWriter):

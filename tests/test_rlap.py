@@ -213,7 +213,7 @@ def test_non_box_action_space_is_rejected():
 @pytest.mark.parametrize("primary", [2, -1])
 def test_primary_objective_out_of_range(primary):
     with pytest.raises(ValueError, match=r"primary_objective must be in \[0, reward_dim=2\)"):
-        RLAP_MOP("MlpPolicy", CARTPOLE, primary_objective=primary)
+        RLAP_MOP("MlpPolicy", CARTPOLE, planner_kwargs=dict(primary_objective=primary))
 
 
 def test_no_bounds_anywhere():

@@ -84,8 +84,8 @@ def test_an_argument_nobody_documents_is_refused() -> None:
 
 def test_rlap_mop_signature_shows_ddpgs_rlaps_and_mops_arguments() -> None:
     params = inspect.signature(RLAP_MOP).parameters
-    assert {"learning_rate", "danger_fraction", "selection", "planner_class", "actor_learning_rate"} <= set(params)
-    assert params["learning_rate"].default == 1e-3 and params["selection"].default == "q_then_primary"
+    assert {"learning_rate", "danger_fraction", "planner", "planner_kwargs", "actor_learning_rate"} <= set(params)
+    assert params["learning_rate"].default == 1e-3 and params["planner"].default == "pymoo"
     assert params["danger_fraction"].kind is inspect.Parameter.KEYWORD_ONLY
 
 

@@ -24,7 +24,7 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from scipy.stats import ks_2samp
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
-from sb3_rlap.planners import MOP_PLANNERS, PLANNER_BACKENDS, SOP_PLANNERS, PlanningModel
+from sb3_rlap.planners import MOP_PLANNERS, PLANNER_NAMES, SOP_PLANNERS, PlanningModel
 from sb3_rlap.planners.base import WARM_START_FRACTION, WARM_START_NOISE
 from sb3_rlap.planners.selection import SELECTION_RULES
 from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
@@ -97,7 +97,7 @@ def hv_ratio(obs: th.Tensor, model: PlanningModel, reference: np.ndarray, action
 
 # ---------------------------------------------------------------------------------------------- registration
 def test_the_torch_backend_is_registered():
-    assert "torch" in PLANNER_BACKENDS
+    assert "torch" in PLANNER_NAMES
     planner = mop("torch")
     assert isinstance(planner, TorchNSGA2Planner) and planner.batched
     sop = SOP_PLANNERS["torch"](1, POP, GENS, np.ones(2))

@@ -10,7 +10,7 @@ import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_rlap import RLAP_MOP, RLAP_SOP
-from sb3_rlap.planners import MOP_PLANNERS, PLANNER_BACKENDS, SOP_PLANNERS, PlanningModel, PlanResult
+from sb3_rlap.planners import MOP_PLANNERS, PLANNER_NAMES, SOP_PLANNERS, PlanningModel, PlanResult
 from sb3_rlap.planners.base import MultiObjectivePlanner
 from sb3_rlap.rlap.search_memory import SearchMemory, resumable
 from tests.conftest import CARTPOLE, tiny_kwargs
@@ -59,7 +59,7 @@ def passes_of_choice(p) -> int:
 
 
 STATES = th.tensor([[-0.4, 0.3], [0.1, 0.6], [-0.2, -0.1]])
-CASES = [(backend, kind) for backend in PLANNER_BACKENDS for kind in ("mop", "sop")]
+CASES = [(backend, kind) for backend in PLANNER_NAMES for kind in ("mop", "sop")]
 
 
 # ------------------------------------------------------------------------------------------------ the planners
@@ -139,10 +139,10 @@ def test_the_memory_resumes_only_envs_searched_at_the_previous_step():
     p.plan = lambda obs, *args: calls.append(("plan", len(obs))) or plan(obs, *args)  # type: ignore[method-assign]
     p.resume = lambda obs, *args: calls.append(("resume", len(obs))) or resume(obs, *args)  # type: ignore[method-assign]
 
-    memory.plan(p, STATES[:1], model, rng, None, np.array([2]), 0)  # step 1: env 2 in danger, fresh
+    memory.plan(p, STATES[:1], model, rng, np.array([2]), 0)  # step 1: env 2 in danger, fresh
     memory.end_step(np.zeros(3, dtype=bool))
     kept = memory.populations[2].copy()
-    result = memory.plan(p, STATES[:2], model, rng, None, np.array([0, 2]), 0)  # step 2: env 0 fresh, 2 resumed
+    result = memory.plan(p, STATES[:2], model, rng, np.array([0, 2]), 0)  # step 2: env 0 fresh, 2 resumed
     assert calls == [("plan", 1), ("plan", 1), ("resume", 1)]
     assert np.isclose(kept[:, 0], result.actions[1, 0], rtol=0, atol=1e-7).any()  # chosen from its population
     memory.end_step(np.array([False, False, True]))  # env 2's episode ended
@@ -150,14 +150,14 @@ def test_the_memory_resumes_only_envs_searched_at_the_previous_step():
     memory.end_step(np.zeros(3, dtype=bool))  # step 3: nothing in danger
     assert memory.populations == {}
     calls.clear()
-    memory.plan(p, STATES[:2], model, rng, None, np.array([0, 2]), 0)  # step 4: both fresh again
+    memory.plan(p, STATES[:2], model, rng, np.array([0, 2]), 0)  # step 4: both fresh again
     assert calls == [("plan", 2)]
 
 
 def test_without_warm_generations_the_memory_is_the_planner_itself():
     p = planner("torch", "mop")
     memory = SearchMemory()
-    mine = memory.plan(p, STATES, Counted().model, np.random.default_rng(3), None, np.array([0, 1, 2]), None)
+    mine = memory.plan(p, STATES, Counted().model, np.random.default_rng(3), np.array([0, 1, 2]), None)
     direct = p.plan(STATES, Counted().model, np.random.default_rng(3))
     np.testing.assert_array_equal(mine.actions, direct.actions)
     memory.end_step(np.zeros(3, dtype=bool))
@@ -167,7 +167,7 @@ def test_without_warm_generations_the_memory_is_the_planner_itself():
 # ------------------------------------------------------------------------------------------------ the algorithms
 @pytest.mark.parametrize("value", [-1, 1.5, True, "5"])
 def test_warm_generations_is_checked_before_anything_is_built(value):
-    with pytest.raises(ValueError, match="warm_generations must be None or an integer >= 0"):
+    with pytest.raises(ValueError, match=r"planner_kwargs\['warm_generations'\] must be None or an integer >= 0"):
         RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(warm_generations=value))
 
 
@@ -181,10 +181,10 @@ def test_training_resumes_exactly_the_envs_planned_at_the_previous_step(algo, ba
     ended: dict[int, np.ndarray] = {}
     plan, end_step = memory.plan, memory.end_step
 
-    def logged_plan(p, obs, m, rng, warm_start, envs, warm_generations):
+    def logged_plan(p, obs, m, rng, envs, warm_generations):
         searched[model.num_timesteps] = {int(e) for e in envs}
         resumed[model.num_timesteps] = {int(e) for e in envs if int(e) in memory.populations}
-        return plan(p, obs, m, rng, warm_start, envs, warm_generations)
+        return plan(p, obs, m, rng, envs, warm_generations)
 
     def logged_end_step(dones):
         ended[model.num_timesteps - 2] = np.array(dones)  # SB3 has counted the step's 2 env steps by now
@@ -211,7 +211,7 @@ def test_the_populations_are_saved_and_loaded_with_the_model(tmp_path):
     assert model.search_memory.populations
     model.save(tmp_path / "model.zip")
     loaded = RLAP_MOP.load(tmp_path / "model.zip", env=gym.make(CARTPOLE))
-    assert loaded.warm_generations == 2
+    assert loaded.planner_kwargs["warm_generations"] == 2
     assert loaded.search_memory.populations.keys() == model.search_memory.populations.keys()
     for env, population in model.search_memory.populations.items():
         np.testing.assert_array_equal(loaded.search_memory.populations[env], population)
@@ -233,7 +233,7 @@ def test_without_warm_generations_training_is_todays(monkeypatch):
         model = RLAP_MOP("MlpPolicy", CARTPOLE, **tiny_kwargs(planner="torch"))
         if bypass:
             # The call the decision module made before warm-started searches: straight to the planner.
-            model.search_memory.plan = lambda p, obs, m, rng, warm, envs, generations: p.plan(obs, m, rng, warm)
+            model.search_memory.plan = lambda p, obs, m, rng, envs, generations: p.plan(obs, m, rng)
         resumed = []
         model.planner.resume = lambda *args: resumed.append(1)  # type: ignore[method-assign]
         model.learn(300)

@@ -175,7 +175,12 @@ def test_enjoy_with_planning_runs_in_process(trained: dict) -> None:
 def test_planning_class_plans_only_its_models() -> None:
     from sb3_rlap.experiments.cli import planning_class
 
-    kwargs = dict(population_size=8, n_generations=2, buffer_size=100, policy_kwargs=dict(net_arch=[8]), seed=0)
+    kwargs = dict(
+        planner_kwargs=dict(population_size=8, n_generations=2),
+        buffer_size=100,
+        policy_kwargs=dict(net_arch=[8]),
+        seed=0,
+    )
     planning, plain = (
         planning_class(RLAP_MOP)("MlpPolicy", CARTPOLE, **kwargs),
         RLAP_MOP("MlpPolicy", CARTPOLE, **kwargs),
@@ -305,9 +310,9 @@ def test_samplers_give_arguments_the_algorithm_accepts(algo: str) -> None:
         }
         model = cls("MlpPolicy", CARTPOLE, buffer_size=100, device="cpu", **sampled)
         if algo.startswith("rlap_mop"):
-            assert 1 <= model.n_candidates <= model.planner.population_size
+            assert 1 <= model.planner.n_candidates <= model.planner.population_size
         if algo != "ddpg":
-            assert model.planner.population_size == sampled["population_size"]
+            assert model.planner.population_size == sampled["planner_kwargs"]["population_size"]
         assert model.actor_learning_rate == sampled["actor_learning_rate"]
         study.tell(trial, 0.0)
 

@@ -147,3 +147,10 @@ class PlannedPairsBuffer:
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """All stored pairs (order does not matter for the mean in the MSD loss)."""
         return self.observations[: self.size], self.actions[: self.size]
+
+    def resized(self, capacity: int) -> PlannedPairsBuffer:
+        """A buffer of ``capacity`` holding the newest of these pairs (``load(path, planned_batch_size=...)``)."""
+        order = np.arange(self.pos - self.size, self.pos) % self.capacity  # oldest first
+        buffer = PlannedPairsBuffer(capacity, self.observations.shape[1], self.actions.shape[1])
+        buffer.add(self.observations[order], self.actions[order])
+        return buffer

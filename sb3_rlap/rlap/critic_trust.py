@@ -12,7 +12,7 @@ about the same reward at every step), ranking Q by them ranks noise, and there i
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch as th

@@ -15,6 +15,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_rlap.common.buffers import PlannedPairsBuffer
 from sb3_rlap.common.danger_region import DangerRegion
+from sb3_rlap.common.user_warnings import warn_at_caller
 from sb3_rlap.planners import MultiObjectivePlanner, Planner, PlanningModel
 from sb3_rlap.rlap.batch_norm import batch_statistics_frozen
 from sb3_rlap.rlap.critic_trust import CriticTrust
@@ -24,9 +25,13 @@ from sb3_rlap.rlap.search_memory import SearchMemory
 #: imitated. ``"guarded"`` executes, stores and imitates a plan only where the critic prefers it to the policy's own
 #: action, ``Q(s, plan) > Q(s, pi(s))``, and leaves out of the imitation term, at every gradient step, the stored
 #: pairs whose action the critic rates no higher than the actor's own (the Q-filter of Nair et al. 2018).
-#: ``"auto"`` has the guarded mode's guards while the critic is trusted (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`),
-#: the paper's behaviour otherwise.
+#: ``"auto"`` has the guarded mode's guards while the critic is trusted
+#: (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`), the paper's behaviour otherwise.
 PLANNING_MODES = ("paper", "guarded", "auto")
+#: The planner is warned about (once per model) when it searches at more than PLANNED_SHARE_ALARM of the steps over
+#: a span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
+PLANNED_SHARE_ALARM = 0.25
+PLANNED_SHARE_STEPS = 1000
 
 
 def check_planning(planning: str) -> str:
@@ -65,6 +70,11 @@ class DecisionModule(OffPolicyAlgorithm):
     planner_fallbacks: int
     total_planned_steps: int
     search_memory: SearchMemory
+    planner_class: Any
+    danger_fraction: float
+    planned_share_warned: bool
+    _share_decided: int
+    _share_planned: int
     _warm_generations: Callable[[], int | None]
     _count_blind: Callable[[th.Tensor], None]  # the reward learner's
     _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
@@ -246,7 +256,9 @@ class DecisionModule(OffPolicyAlgorithm):
         accepted = q_plan[rows] > q_own[rows] if guarded else np.ones(len(rows), dtype=bool)
         return own, q_plan, q_own, accepted
 
-    def _guard_plans(self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+    def _guard_plans(
+        self, obs: np.ndarray, planned: np.ndarray, rows: np.ndarray, env_indices: np.ndarray
+    ) -> np.ndarray:
         """:meth:`_judge_plans` during training: the rejections counted, the audit told of the plans.
 
         :param env_indices: the envs the rows belong to
@@ -293,3 +305,33 @@ class DecisionModule(OffPolicyAlgorithm):
             action = self.policy.unscale_action(scaled)
             action = action[0] if single else action
         return action, state
+
+    def _warn_planned_share(self) -> None:
+        """Warn once per model where the planner searched at more than ``PLANNED_SHARE_ALARM`` of the steps decided
+        over a span of at least ``PLANNED_SHARE_STEPS`` of them (log windows summed until there are as many): what
+        it costs and which arguments plan less. Called at every log dump, before the window's counts are reset; the
+        warning names the line of the user's call (``model.learn(...)``)."""
+        self._share_decided += self._decision_steps
+        self._share_planned += self._planned_steps + self._rejected_steps  # a rejected plan was searched too
+        if self._share_decided < PLANNED_SHARE_STEPS:
+            return
+        share, decided = self._share_planned / self._share_decided, self._share_decided
+        self._share_decided = self._share_planned = 0
+        if share <= PLANNED_SHARE_ALARM or self.planned_share_warned:
+            return
+        self.planned_share_warned = True
+        cheaper = [] if self._warm_generations() is not None else ["planner_kwargs=dict(warm_generations=5)"]
+        if self.planner_class != "torch":
+            cheaper.insert(0, "planner='torch'")
+        searches = f"{self.planner.population_size} x {self.planner.n_generations}"
+        warn_at_caller(
+            f"RLAP searched a plan at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
+            "rlap/planned_fraction counts the plans executed, rlap/plan_rejected_fraction those the guards "
+            f"rejected). Each search evaluates the reward model and the critic on {searches} candidate actions, "
+            "so planning now takes a large share of the training time (rlap/planner_ms is one search's time), and "
+            f"on those steps the planner, not the policy, acts. To plan less, raise danger_fraction (now "
+            f"{self.danger_fraction:g}: planning starts at that share of a bound's half-width), widen state_bounds "
+            "/ feature_bounds, and bound only what the task must avoid"
+            + (f"; to plan faster, {' or '.join(cheaper)}" if cheaper else "")
+            + ". Warned once."
+        )

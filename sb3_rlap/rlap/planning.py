@@ -22,9 +22,10 @@ class SingleObjectivePlanning(RLAP):
     """
 
     planner_classes: ClassVar[Mapping[str, type[Planner]]] = SOP_PLANNERS
+    planner_defaults: ClassVar[Mapping[str, Any]] = dict(population_size=50, n_generations=20, objective_weights=None)
 
     def _planner_arguments(self) -> dict[str, Any]:
-        arguments = dict(population_size=50, n_generations=20, objective_weights=None)
+        arguments = dict(self.planner_defaults)
         arguments.update((key, value) for key, value in self.planner_kwargs.items() if key != "warm_generations")
         arguments["objective_weights"] = _weights(arguments["objective_weights"], self.reward_dim)
         return arguments
@@ -55,17 +56,18 @@ class MultiObjectivePlanning(RLAP):
     """
 
     planner_classes: ClassVar[Mapping[str, type[Planner]]] = MOP_PLANNERS
+    planner_defaults: ClassVar[Mapping[str, Any]] = dict(
+        population_size=50,
+        n_generations=20,
+        planning_objectives=None,
+        primary_objective=0,
+        n_candidates=5,
+        selection="q_then_primary",
+        objective_weights=None,
+    )
 
     def _planner_arguments(self) -> dict[str, Any]:
-        arguments = dict(
-            population_size=50,
-            n_generations=20,
-            planning_objectives=None,
-            primary_objective=0,
-            n_candidates=5,
-            selection="q_then_primary",
-            objective_weights=None,
-        )
+        arguments = dict(self.planner_defaults)
         arguments.update((key, value) for key, value in self.planner_kwargs.items() if key != "warm_generations")
         assert self.reward_dim is not None
         objectives = arguments["planning_objectives"]

@@ -6,12 +6,12 @@ exploration does. Each gradient step also fits the reward model (regression on t
 same minibatch as the critic) and adds ``lambda * MSD`` between the actor's actions and the ``H``
 newest planned actions to the actor's loss.
 
-This module is the component itself: its arguments, their checks, the wiring and saving of its parts and
-the ``rlap/*`` log. The parts, one job each: :mod:`sb3_rlap.rlap.decision` (the decision module and its
-guards), :mod:`sb3_rlap.rlap.reward_learning` (the reward model's targets, statistics and fit checks),
-:mod:`sb3_rlap.rlap.imitation` (the MSD term and the ``lambda`` schedule). The base's update with the two
-additions lives in :mod:`sb3_rlap.rlap.td3_updates` (DDPG, TD3) and :mod:`sb3_rlap.rlap.sac_updates` (SAC);
-which planner plans, in :mod:`sb3_rlap.rlap.planning` (SOP, MOP).
+This module is the component itself: its arguments, their checks, the wiring and saving of its parts and the
+``rlap/*`` log. The parts, one job each: :mod:`~sb3_rlap.rlap.decision` (one step's decision and the guards),
+:mod:`~sb3_rlap.rlap.reward_learning` (the reward model's targets, statistics and fit checks),
+:mod:`~sb3_rlap.rlap.imitation` (the MSD term and ``lambda``); the base's update in
+:mod:`~sb3_rlap.rlap.td3_updates` (DDPG, TD3) and :mod:`~sb3_rlap.rlap.sac_updates` (SAC); the planner in
+:mod:`~sb3_rlap.rlap.planning` (SOP, MOP).
 """
 
 from __future__ import annotations
@@ -34,18 +34,12 @@ from sb3_rlap.common.danger_region import DangerRegion, FeatureFunction
 from sb3_rlap.common.env_util import scalarize_mo_env
 from sb3_rlap.common.policies import RewardModelPolicy
 from sb3_rlap.common.reward_model import validate_reward_transform
-from sb3_rlap.common.user_warnings import warn_at_caller
 from sb3_rlap.planners import PLANNER_NAMES, Planner, PlanningModel
 from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.decision import DecisionModule, check_planning
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
 from sb3_rlap.rlap.search_memory import SearchMemory, resumable
-
-#: The planner is warned about (once per model) when it runs at more than PLANNED_SHARE_ALARM of the steps over a
-#: span of at least PLANNED_SHARE_STEPS decided steps: from there on its cost outweighs the rest of RLAP's.
-PLANNED_SHARE_ALARM = 0.25
-PLANNED_SHARE_STEPS = 1000
 
 
 def _check_arguments(
@@ -81,13 +75,18 @@ def _check_arguments(
         if planner not in PLANNER_NAMES:
             raise ValueError(f"planner must be one of {PLANNER_NAMES} or a Planner class, got {planner!r}")
     elif not callable(planner):
-        raise TypeError(f"planner must be one of {PLANNER_NAMES}, a Planner subclass or a function returning a planner, got {planner!r}")
+        raise TypeError(
+            f"planner must be one of {PLANNER_NAMES}, a Planner subclass or a function returning a planner, got "
+            f"{planner!r}"
+        )
     if not isinstance(planner_kwargs, Mapping):
         raise TypeError(f"planner_kwargs must be a dict of the planner's settings, got {planner_kwargs!r}")
     warm_generations = planner_kwargs.get("warm_generations")
     integer = isinstance(warm_generations, (int, np.integer)) and not isinstance(warm_generations, bool)
     if warm_generations is not None and not (integer and warm_generations >= 0):
-        raise ValueError(f"planner_kwargs['warm_generations'] must be None or an integer >= 0, got {warm_generations!r}")
+        raise ValueError(
+            f"planner_kwargs['warm_generations'] must be None or an integer >= 0, got {warm_generations!r}"
+        )
     if msd_coef < 0 or msd_coef_growth <= -1:
         raise ValueError(f"msd_coef must be >= 0 and msd_coef_growth > -1, got {msd_coef}, {msd_coef_growth}")
 
@@ -208,9 +207,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.msd_coef_growth = msd_coef_growth
         self.planned_batch_size = planned_batch_size
         self.planning = check_planning(planning)
-        # As SB3's policy: the argument until _setup_model builds it (self.planner_class keeps the choice).
-        self.planner: Any = planner
+        # As SB3's policy: the choice is planner_class, self.planner the planner _setup_model builds from it.
         self.planner_class: str | Callable[..., Planner] = planner
+        self.planner: Any = None
         self.planner_kwargs = planner_kwargs
         # Training state (saved): how far the critic is trusted, for planning="auto" (the base side's rule).
         self.critic_trust = CriticTrust(**self.critic_trust_rule)
@@ -290,9 +289,9 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         )
         self.state_bounds = self.danger_region.bounds
         self.feature_bounds = self.danger_region.feature_bounds
-        if not isinstance(self.planner, Planner):  # the argument, or load(path, planner=...): a new choice
-            _check_arguments(None, None, 1, self.planner, self.planner_kwargs, self.msd_coef, self.msd_coef_growth)
+        if self.planner is not None and not isinstance(self.planner, Planner):  # load(path, planner=...)
             self.planner_class = self.planner
+        _check_arguments(None, None, 1, self.planner_class, self.planner_kwargs, self.msd_coef, self.msd_coef_growth)
         self.planner = self._build_planner()
         if self._warm_generations() is not None and not resumable(self.planner):
             raise ValueError(
@@ -303,13 +302,15 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         if self.planned_pairs is None:
             action_dim = int(np.prod(self.action_space.shape))  # type: ignore[arg-type]
             self.planned_pairs = PlannedPairsBuffer(self.planned_batch_size, obs_space.shape[0], action_dim)
+        self._apply_loaded_arguments()
 
         self.replay_buffer_kwargs.update(reward_dim=m, reward_key=self.reward_key)
         given = self.policy_kwargs.get("reward_dim", m)
         if given != m:
             raise ValueError(
-                f"policy_kwargs['reward_dim']={given}, but the env has {m} objectives: leave reward_dim out of "
-                "policy_kwargs (RLAP sets it) or pass reward_dim= to the algorithm"
+                f"policy_kwargs['reward_dim']={given}: the reward model would have {given} outputs, but reward_dim "
+                f"(or the env's reward_space) says {m} objectives; a saved model keeps its number of objectives, and "
+                "RLAP sets policy_kwargs['reward_dim'] itself"
             )
         self.policy_kwargs["reward_dim"] = m
         saved_rng = self.planner_rng  # load(): the saved stream goes on; SB3's setup reseeds (set_random_seed)
@@ -329,6 +330,26 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
             predict_rewards_at=self.reward_model.at_states,
         )
         self._imitated_fraction = []
+
+    def _apply_loaded_arguments(self) -> None:
+        """Where ``load(path, **kwargs)`` changed an argument that shaped saved training state, apply it to that
+        state (``planned_batch_size``: the newest pairs kept; ``msd_coef``: ``lambda`` restarts from it), or refuse
+        it (``reward_transform``, once the reward model is fitted to targets it resolved)."""
+        assert self.planned_pairs is not None
+        if self.planned_pairs.capacity != self.planned_batch_size:
+            self.planned_pairs = self.planned_pairs.resized(self.planned_batch_size)
+        applied = getattr(self, "_applied_msd_coef", self.msd_coef)
+        if applied != self.msd_coef:
+            self.current_msd_coef = self.msd_coef
+        self._applied_msd_coef = self.msd_coef
+        applied_transform = getattr(self, "_applied_reward_transform", self.reward_transform)
+        if applied_transform != self.reward_transform and self.reward_targets is not None:
+            raise ValueError(
+                f"reward_transform={self.reward_transform!r}: this model's reward model is fitted to the targets "
+                f"{self.reward_targets} ({applied_transform!r}), which cannot change after training: load it "
+                "without reward_transform, or train a new model"
+            )
+        self._applied_reward_transform = self.reward_transform
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """As SB3's, and the planner's random streams too (training's, and ``predict(plan=True)``'s own), so that
@@ -352,6 +373,8 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
 
     #: The built-in planner classes of the planner side, by name (:data:`sb3_rlap.planners.MOP_PLANNERS`, ...).
     planner_classes: ClassVar[Mapping[str, type[Planner]]]
+    #: The planner's settings and their defaults, which ``planner_kwargs`` overrides (the planner side's).
+    planner_defaults: ClassVar[Mapping[str, Any]]
     #: The critic's trust under ``planning="auto"`` (:class:`~sb3_rlap.rlap.critic_trust.CriticTrust`'s
     #: settings), the base side's.
     critic_trust_rule: ClassVar[dict[str, Any]]
@@ -384,11 +407,12 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         arguments = self._planner_arguments()
         if isinstance(self.planner_class, str):
             factory: Callable[..., Planner] = self.planner_classes[self.planner_class]
-            unknown = sorted(set(self.planner_kwargs) - set(arguments) - {"warm_generations"})
+            known = {*self.planner_defaults, "warm_generations"}
+            unknown = sorted(set(self.planner_kwargs) - known)
             if unknown:
                 raise ValueError(
                     f"planner_kwargs has settings the {self.planner_class} planner does not take: {unknown}; it "
-                    f"takes {sorted([*arguments, 'warm_generations'])}"
+                    f"takes {sorted(known)}"
                 )
         else:
             factory = self.planner_class
@@ -475,33 +499,3 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self._warn_planned_share()
         self._reset_planner_stats()
         super().dump_logs()
-
-    def _warn_planned_share(self) -> None:
-        """Warn once per model where the planner searched at more than ``PLANNED_SHARE_ALARM`` of the steps decided
-        over a span of at least ``PLANNED_SHARE_STEPS`` of them (log windows summed until there are as many): what
-        it costs and which arguments plan less. Called at every log dump, before the window's counts are reset; the
-        warning names the line of the user's call (``model.learn(...)``)."""
-        self._share_decided += self._decision_steps
-        self._share_planned += self._planned_steps + self._rejected_steps  # a rejected plan was searched too
-        if self._share_decided < PLANNED_SHARE_STEPS:
-            return
-        share, decided = self._share_planned / self._share_decided, self._share_decided
-        self._share_decided = self._share_planned = 0
-        if share <= PLANNED_SHARE_ALARM or self.planned_share_warned:
-            return
-        self.planned_share_warned = True
-        cheaper = [] if self._warm_generations() is not None else ["planner_kwargs=dict(warm_generations=5)"]
-        if self.planner_class != "torch":
-            cheaper.insert(0, "planner='torch'")
-        searches = f"{self.planner.population_size} x {self.planner.n_generations}"
-        warn_at_caller(
-            f"RLAP searched a plan at {share:.0%} of the last {decided} steps (above {PLANNED_SHARE_ALARM:.0%}; "
-            "rlap/planned_fraction counts the plans executed, rlap/plan_rejected_fraction those the guards "
-            f"rejected). Each search evaluates the reward model and the critic on {searches} candidate actions, "
-            "so planning now takes a large share of the training time (rlap/planner_ms is one search's time), and "
-            f"on those steps the planner, not the policy, acts. To plan less, raise danger_fraction (now "
-            f"{self.danger_fraction:g}: planning starts at that share of a bound's half-width), widen state_bounds "
-            "/ feature_bounds, and bound only what the task must avoid"
-            + (f"; to plan faster, {' or '.join(cheaper)}" if cheaper else "")
-            + ". Warned once."
-        )

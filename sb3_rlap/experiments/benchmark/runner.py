@@ -183,11 +183,7 @@ def train_and_evaluate(spec: RunSpec) -> dict[str, Any]:
     callback = BenchmarkEvalCallback(
         make_env, spec.eval_freq, spec.eval_episodes, spec.timesteps, eval_plan=spec.eval_plan
     )
-    audit = (
-        PlannerAuditCallback(spec.audit_freq)
-        if spec.audit_freq and isinstance(model, RLAP)
-        else None
-    )
+    audit = PlannerAuditCallback(spec.audit_freq) if spec.audit_freq and isinstance(model, RLAP) else None
     model.learn(spec.timesteps, callback=callback if audit is None else CallbackList([callback, audit]))
     env.close()
     wall = time.perf_counter() - start
