@@ -219,5 +219,5 @@ def test_a_planner_class_or_factory_replaces_the_built_in_planners() -> None:
         assert not model.planned_pairs.pairs()[1].any()  # every stored plan is the planner's zero action
     with pytest.raises(TypeError, match=r"must build a sb3_rlap\.planners\.Planner"):
         RLAP_MOP("MlpPolicy", CARTPOLE, planner=lambda **arguments: object(), **tiny_kwargs())
-    with pytest.raises(TypeError, match="planner must be one of"):
+    with pytest.raises(ValueError, match="planner must be one of"):
         RLAP_MOP("MlpPolicy", CARTPOLE, planner=3, **tiny_kwargs())

@@ -52,32 +52,42 @@ class DecisionModule(OffPolicyAlgorithm):
     sizes and the plans the guards rejected (:meth:`_decision_stats`).
     """
 
-    # Set by RLAP (its arguments and training state in __init__, the parts built from them in _setup_model), by the
-    # SB3 algorithm (policy, critic) and the base side (_critic_value). The decision module reads them.
+    # Set by RLAP (its arguments in __init__, the parts built from them in _setup_model), by the SB3 algorithm
+    # (policy, critic), the imitation term (the planned pairs) and the base side (_critic_value); read here.
     policy: Any
     critic: Any
     planner: Planner
+    planner_class: Any
+    planning: str
+    danger_fraction: float
     planning_model: PlanningModel
     reward_model: Any
     danger_region: DangerRegion
     planned_pairs: PlannedPairsBuffer | None
-    planner_rng: np.random.Generator | None
     inference_planner_rng: np.random.Generator
-    observations_normalized: bool
-    planning: str
-    critic_trust: CriticTrust
-    plan_listener: Any
-    planner_fallbacks: int
-    total_planned_steps: int
-    search_memory: SearchMemory
-    planner_class: Any
-    danger_fraction: float
-    planned_share_warned: bool
-    _share_decided: int
-    _share_planned: int
     _warm_generations: Callable[[], int | None]
     _count_blind: Callable[[th.Tensor], None]  # the reward learner's
     _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
+
+    def _init_decision(self, critic_trust: CriticTrust) -> None:
+        """The decision module's training state that ``save()`` carries (set in the constructor).
+
+        :param critic_trust: how far the critic is trusted, for ``planning="auto"`` (the base side's rule)
+        """
+        self.critic_trust = critic_trust
+        # Each env's final population of the previous step, for warm_generations.
+        self.search_memory = SearchMemory()
+        self.planner_rng: np.random.Generator | None = None  # seeded by set_random_seed, restored by load()
+        # Set once training has seen VecNormalize-normalised observations.
+        self.observations_normalized = False
+        self.planner_fallbacks = 0
+        self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
+        # The planned-share alarm: given once per model; the steps decided and planned since its last verdict.
+        self.planned_share_warned = False
+        self._share_decided = 0
+        self._share_planned = 0
+        # Called with every batch of planned states before they are executed (the planner audit's hook; not saved).
+        self.plan_listener: Any = None
 
     def _reset_decision_stats(self) -> None:
         self._decision_steps = 0

@@ -25,13 +25,19 @@ class Imitation(OffPolicyAlgorithm):
     # Set by RLAP (its arguments, lambda and the planned pairs: saved with the model) and the SB3 algorithm.
     actor: Any
     critic: Any
-    planned_pairs: PlannedPairsBuffer | None
-    current_msd_coef: float
+    msd_coef: float
     msd_coef_growth: float
     guarded: Callable[[], bool]  # the decision module's: whether the guards (and so the Q-filter) are in force
     _critic_value: Callable[[th.Tensor, th.Tensor], th.Tensor]
     _msd_episodes_seen: int
     _imitated_fraction: list[float]  # per gradient step with the Q-filter in force, since the last train() log
+
+    def _init_imitation(self) -> None:
+        """The imitation term's training state that ``save()`` carries (set in the constructor, after the arguments):
+        ``lambda`` at ``msd_coef``, and the planned pairs (built in ``_setup_model``, once their shape is known)."""
+        self.current_msd_coef = self.msd_coef
+        self._msd_episodes_seen = 0
+        self.planned_pairs: PlannedPairsBuffer | None = None
 
     def _msd_coef(self) -> float:
         """``lambda`` now: the one place it grows, by the episodes finished since it was last read (read at each

@@ -39,7 +39,7 @@ from sb3_rlap.rlap.critic_trust import CriticTrust
 from sb3_rlap.rlap.decision import DecisionModule, check_planning
 from sb3_rlap.rlap.imitation import Imitation
 from sb3_rlap.rlap.reward_learning import RewardLearning
-from sb3_rlap.rlap.search_memory import SearchMemory, resumable
+from sb3_rlap.rlap.search_memory import resumable
 
 
 def _check_arguments(
@@ -71,11 +71,8 @@ def _check_arguments(
             f"RLAP does not support n-step returns yet (n_steps={n_steps}): its replay buffer keeps one-step "
             "reward vectors for the reward model. Use n_steps=1."
         )
-    if isinstance(planner, str):
-        if planner not in PLANNER_NAMES:
-            raise ValueError(f"planner must be one of {PLANNER_NAMES} or a Planner class, got {planner!r}")
-    elif not callable(planner):
-        raise TypeError(
+    if not (planner in PLANNER_NAMES if isinstance(planner, str) else callable(planner)):
+        raise ValueError(
             f"planner must be one of {PLANNER_NAMES}, a Planner subclass or a function returning a planner, got "
             f"{planner!r}"
         )
@@ -211,28 +208,12 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         self.planner_class: str | Callable[..., Planner] = planner
         self.planner: Any = None
         self.planner_kwargs = planner_kwargs
-        # Training state (saved): how far the critic is trusted, for planning="auto" (the base side's rule).
-        self.critic_trust = CriticTrust(**self.critic_trust_rule)
-        # Training state (saved): each env's final population of the previous step, for warm_generations.
-        self.search_memory = SearchMemory()
-        # Called with every batch of planned states before they are executed (the planner audit's hook).
-        self.plan_listener: Any = None
-        # Training state that save()/load() carry: lambda, the planned pairs, the planner's RNG, the targets
-        # resolved from the first rewards and how far the reward statistics have read the buffer.
+        # Training state that save()/load() carry, each part's own: the decision module's (the critic's trust, the
+        # planner's RNG, the searches to resume), lambda and the planned pairs, the reward learner's.
+        self._init_decision(CriticTrust(**self.critic_trust_rule))
+        self._init_imitation()
         self._init_reward_learning()
-        self.current_msd_coef = msd_coef
-        self._msd_episodes_seen = 0
-        self.planned_pairs: PlannedPairsBuffer | None = None
-        self.planner_rng: np.random.Generator | None = None
-        # Set once training has seen VecNormalize-normalised observations (saved with the model).
-        self.observations_normalized = False
         self._reset_planner_stats()
-        self.planner_fallbacks = 0
-        self.total_planned_steps = 0  # over the model's life, unlike the rlap/* window
-        # The planned-share alarm: given once per model; the steps decided and planned since its last verdict.
-        self.planned_share_warned = False
-        self._share_decided = 0
-        self._share_planned = 0
         if _init_setup_model:
             self._setup_model()
 
