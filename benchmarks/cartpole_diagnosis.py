@@ -189,7 +189,7 @@ def print_planned_steps(rows: list[dict[str, Any]]) -> None:
 
 def diagnose(env_id: str, algo: str, seed: int, actor_lr: float, danger_fraction: float) -> dict[str, Any]:
     # The paper's algorithm, as in the committed diagnosis (RLAP's default is planning="guarded" since issue 19).
-    overrides: dict[str, Any] = {"planner_backend": "torch", "danger_fraction": danger_fraction, "planning": "paper"}
+    overrides: dict[str, Any] = {"planner": "torch", "danger_fraction": danger_fraction, "planning": "paper"}
     if algo == "ddpg":
         overrides = {}
     params = resolve_hyperparams([algo], env_id, overrides=overrides, actor_lr=actor_lr)[0][algo]

@@ -1,12 +1,16 @@
 """What the critic's trust costs: one estimate (``CriticTrust.update``) against one gradient step of DDPG at the
-same settings, in one process, amortised over ``trust_freq`` environment steps.
+same settings, in one process, amortised over ``critic_trust.freq`` environment steps.
 
     python benchmarks/critic_trust_cost.py [--steps 3000] [--repeats 50]
 
 Prints the median time of either and the estimate's cost in gradient steps per environment step (the budget
 is 0.05). The model is RLAP-MOP at the paper's cart-pole settings (the YAML of the benchmark), trained
-``--steps`` steps first so that the buffer holds completed episodes.
+``--steps`` steps first so that the buffer holds completed episodes. Each estimate reads the newest
+``critic_trust.window`` transitions (2000, the default, and 10 000), set on the model after construction.
 """
+
+# The committed critic_trust_cost_result.txt predates this surface (its windows were set by the trust_window
+# argument, and each estimate also computed an R^2); commit 0ea2aa1 is the last whose code has that argument.
 
 from __future__ import annotations
 
@@ -52,17 +56,18 @@ def main() -> None:
             "MlpPolicy",
             "sb3_rlap/MOCartPole-v1",
             buffer_size=max(6000, window),
-            planner_backend="torch",
-            trust_window=window,
+            planner="torch",
             **paper,
         )
+        model.critic_trust.window = window
         model.learn(args.steps if window == 2000 else window + 1000)
         estimate = median_seconds(model._estimate_critic_trust, args.repeats)
         per_step = estimate / gradient / model.critic_trust.freq
         print(
-            f"trust_window={window:6d}: estimate {1e3 * estimate:.2f} ms, DDPG gradient step {1e3 * gradient:.2f} ms, "
-            f"{len(model.replay_buffer.observations)} rows; cost {per_step:.4f} gradient steps per env step "
-            f"(trust_freq={model.critic_trust.freq}; budget 0.05)"
+            f"critic_trust.window={window:6d}: estimate {1e3 * estimate:.2f} ms, "
+            f"DDPG gradient step {1e3 * gradient:.2f} ms, {len(model.replay_buffer.observations)} rows; "
+            f"cost {per_step:.4f} gradient steps per env step "
+            f"(critic_trust.freq={model.critic_trust.freq}; budget 0.05)"
         )
 
 

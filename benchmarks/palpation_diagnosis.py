@@ -82,7 +82,7 @@ class EpisodeEnds(BaseCallback):
 
 
 def diagnose(env_id: str, algo: str, seed: int, planning: str = "paper") -> dict[str, Any]:
-    overrides: dict[str, Any] = {} if algo == "ddpg" else {"planner_backend": "torch", "planning": planning}
+    overrides: dict[str, Any] = {} if algo == "ddpg" else {"planner": "torch", "planning": planning}
     params = resolve_hyperparams([algo], env_id, overrides=overrides)[0][algo]
     env = make_env_factory(env_id, None)()
     base = env.unwrapped

@@ -1,7 +1,7 @@
 """The cost of ``predict(plan=True)`` at inference, against plain ``predict()``, in the same process.
 
 Trains RLAP-MOP briefly on ``sb3_rlap/MOCartPole-v1`` (the package's hyperparameters, torch planner, seed 0),
-saves it, and loads it twice, with ``planner_backend="pymoo"`` and ``"torch"`` (the same networks), then on
+saves it, and loads it twice, with ``planner="pymoo"`` and ``"torch"`` (the same networks), then on
 one torch thread, one observation per call (as a deployed policy acts):
 
 1. per call, on the states the deterministic policy visits in the evaluation episodes: the median time of
@@ -41,7 +41,7 @@ BACKENDS = ("pymoo", "torch")
 
 def train(steps: int, seed: int, path: str) -> None:
     kwargs, extra = model_kwargs(load_hyperparams("rlap_mop", ENV_ID), action_dim=1)
-    kwargs["planner_backend"] = "torch"
+    kwargs["planner"] = "torch"
     model = RLAP_MOP(extra["policy"], ENV_ID, seed=seed, **kwargs)
     model.learn(steps)
     model.save(path)
@@ -88,7 +88,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "model.zip")
         train(args.steps, args.seed, path)
-        models = {backend: RLAP_MOP.load(path, planner_backend=backend) for backend in BACKENDS}
+        models = {backend: RLAP_MOP.load(path, planner=backend) for backend in BACKENDS}
     env = gym.make(ENV_ID)
     seeds = [EVAL_SEED_OFFSET + i for i in range(args.episodes)]
     print(

@@ -1,7 +1,7 @@
 """Soak test: a long RLAP-MOP run with several envs, memory sampled as it goes (issue: long runs).
 
     python benchmarks/soak.py                       # 100 000 steps, 4 envs, sample every 10 000
-    python benchmarks/soak.py --steps 20000 --planner-backend pymoo
+    python benchmarks/soak.py --steps 20000 --planner pymoo
 
 Prints the resident memory (RSS) after every ``--sample-every`` steps and the growth from the
 first sample to the last, plus every distinct warning raised during the run and how often. A
@@ -26,6 +26,7 @@ from stable_baselines3.common.logger import configure
 
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
+from sb3_rlap.planners import PLANNER_NAMES
 
 ENV_ID = "sb3_rlap/MOCartPole-v0"
 
@@ -58,7 +59,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--n-envs", type=int, default=4)
     parser.add_argument("--sample-every", type=int, default=10_000)
-    parser.add_argument("--planner-backend", default="torch")
+    parser.add_argument("--planner", default="torch", choices=PLANNER_NAMES)
     # numpy's zero-filled buffers become resident as they are written: a buffer larger than the first
     # sample would show as growth while it fills, so the default fills it before the first sample.
     parser.add_argument("--buffer-size", type=int, default=10_000)
@@ -66,7 +67,7 @@ def main() -> None:
     th.set_num_threads(1)
 
     kwargs, _ = model_kwargs(load_hyperparams("rlap_mop", ENV_ID), action_dim=1)
-    kwargs.update(buffer_size=args.buffer_size, planner_backend=args.planner_backend)
+    kwargs.update(buffer_size=args.buffer_size, planner=args.planner)
     env = make_vec_env(ENV_ID, n_envs=args.n_envs, seed=0)
     model = RLAP_MOP("MlpPolicy", env, seed=0, **kwargs)
     # The logs go through SB3's logger as in any run (dumped every episode), without files.
@@ -79,7 +80,7 @@ def main() -> None:
     wall = time.perf_counter() - start
 
     first, last = sampler.samples[0][1], sampler.samples[-1][1]
-    print(f"\n{args.steps} steps, {args.n_envs} envs, backend {args.planner_backend}: {wall:.0f} s")
+    print(f"\n{args.steps} steps, {args.n_envs} envs, planner {args.planner}: {wall:.0f} s")
     print(f"RSS {first:.1f} -> {last:.1f} MiB ({last - first:+.1f} MiB from the first sample to the last)")
     print(f"planned pairs kept: {len(model.planned_pairs)} (capacity {model.planned_pairs.capacity})")
     counts = collections.Counter(f"{w.category.__name__}: {str(w.message)[:100]}" for w in caught)

@@ -3,10 +3,10 @@
 For each task (the paper's settings of ``sb3_rlap/hyperparams/rlap_mop.yml``, RLAP-MOP with the torch planner and
 fresh searches, one env, seed 0) the script trains briefly and records every planned state; runs of consecutive
 planned states of the env within an episode form chains. With the trained reward model and critic, each chain is
-then planned as training with ``warm_generations=k`` plans it: a fresh search at its first state, then at every
-next state a search resumed from the previous search's final population for ``k`` generations. At every state but
-a chain's first, the resumed search's plan and final front are compared with those of a fresh search of
-``n_generations=20`` from the same state:
+then planned as training with ``planner_kwargs=dict(warm_generations=k)`` plans it: a fresh search at its first
+state, then at every next state a search resumed from the previous search's final population for ``k``
+generations. At every state but a chain's first, the resumed search's plan and final front are compared with those
+of a fresh search of ``n_generations=20`` from the same state:
 
 - regret of the chosen plan's critic value, ``Q(s, a_fresh) - Q(s, a)``, as a fraction of the critic value's spread
   (max - min) over the fresh search's final population (positive: worse than the fresh search);
@@ -62,7 +62,7 @@ def make_model(env_id: str, critic_lr: float | None, seed: int, backend: str, **
         kwargs["learning_rate"] = critic_lr
     kwargs.update(overrides)
     env = make_vec_env(env_id, n_envs=1, seed=seed, wrapper_class=extra.get("env_wrapper"))
-    return RLAP_MOP(extra.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", planner_backend=backend, **kwargs)
+    return RLAP_MOP(extra.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", planner=backend, **kwargs)
 
 
 def record_chains(model: RLAP_MOP, steps: int) -> tuple[list[list[np.ndarray]], int]:

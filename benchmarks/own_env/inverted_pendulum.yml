@@ -17,5 +17,5 @@ rlap_mop:
   InvertedPendulum-v5:
     <<: *ddpg
     # The angle's proximity objective decides among the Q-filtered candidates (the alive reward is constant).
-    primary_objective: 2
-    planner_backend: torch
+    planner_kwargs: {primary_objective: 2}
+    planner: torch

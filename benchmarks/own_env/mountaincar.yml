@@ -17,4 +17,4 @@ rlap_mop:
     <<: *ddpg
     # The position's limits; the velocity is left unbounded. Defaults for everything else.
     state_bounds: [[-1.2, -.inf], [0.6, .inf]]
-    planner_backend: torch
+    planner: torch

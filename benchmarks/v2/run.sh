@@ -8,9 +8,9 @@ set -euo pipefail
 out=${V2_OUT:-benchmarks/v2}
 v2=sb3_rlap/Palpation-v2
 python -m sb3_rlap.experiments.benchmark --jobs "${JOBS:-2}" --eval-plan --eval-freq 1000 --set planning=paper \
-  --env $v2 --seeds 20 --algos ddpg rlap_sop rlap_mop --set planner_backend=torch --out $out/palpation
+  --env $v2 --seeds 20 --algos ddpg rlap_sop rlap_mop --set planner=torch --out $out/palpation
 # Fig. 5 on v2: 15, 20 and 25 mm targets, with and without planning, 10 episodes each.
-python examples/palpation_extendibility.py --env $v2 --planner-backend torch --out $out/palpation_extendibility
+python examples/palpation_extendibility.py --env $v2 --planner torch --out $out/palpation_extendibility
 # Where the training episodes fail, and whether the planner acted in the 5 steps before each failure.
 python benchmarks/palpation_diagnosis.py --env $v2 --seeds 3 --out $out/palpation_diagnosis.json \
   > $out/palpation_diagnosis_result.txt
