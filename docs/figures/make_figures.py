@@ -32,7 +32,7 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCHMARKS = os.path.join(HERE, "..", "..", "benchmarks")
 
-plt.rcParams.update({"font.size": 14, "axes.titlesize": 16, "legend.fontsize": 15, "axes.labelsize": 15})
+plt.rcParams.update({"font.size": 14, "axes.titlesize": 15, "legend.fontsize": 15, "axes.labelsize": 15})
 
 #: One colour and line style per curve, the same on every figure.
 STYLE = {
@@ -66,7 +66,7 @@ def panel(ax, title: str, metric: str, lines: list[tuple[str, str, str]], ylabel
     for label, folder, algo in lines:
         steps, median, low, high, n = curve(folder, algo, metric)
         style = STYLE[label]
-        ax.plot(steps, median, label=f"{label}, {n} seeds", linewidth=2.2, **style)
+        ax.plot(steps, median, label=label, linewidth=2.2, **style)
         ax.fill_between(steps, low, high, color=style["color"], alpha=0.13, linewidth=0)
     ax.set_title(title)
     ax.set_xlabel("training steps")
@@ -75,10 +75,10 @@ def panel(ax, title: str, metric: str, lines: list[tuple[str, str, str]], ylabel
 
 
 def does_it_help() -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(16, 6.2))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.5))
     panel(
         axes[0],
-        "(a) critic slow: Palpation-v2",
+        "(a) Palpation-v2, 20 seeds",
         "SR",
         [
             ("DDPG", "v2/palpation", "ddpg"),
@@ -89,7 +89,7 @@ def does_it_help() -> None:
     )
     panel(
         axes[1],
-        "(b) critic learns: cart-pole v1",
+        "(b) cart-pole, 30 seeds",
         "ER",
         [
             ("DDPG", "v1/cartpole_paper", "ddpg"),
@@ -100,7 +100,7 @@ def does_it_help() -> None:
     )
     panel(
         axes[2],
-        "(c) cart-pole v1, 30 other seeds",
+        "(c) cart-pole, 30 other seeds",
         "ER",
         [
             ("DDPG", "study/fresh_400/cartpole_paper", "ddpg"),
@@ -110,12 +110,11 @@ def does_it_help() -> None:
         "episode return (ER)",
     )
     for ax in axes:
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), frameon=False, handlelength=2.4)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.19), frameon=False, handlelength=2.0)
     axes[0].set_ylim(-0.03, 1.05)
     axes[1].set_ylim(0, 150)
     axes[2].set_ylim(0, 150)
-    fig.suptitle("median and inter-quartile range over seeds; RLAP-MOP is the paper's algorithm (planning=\"paper\")",
-                 fontsize=14)
+    fig.suptitle("median and inter-quartile range over seeds; RLAP-MOP: the paper's algorithm", fontsize=14)
     fig.tight_layout()
     fig.savefig(os.path.join(HERE, "does_it_help.png"), dpi=90)
     plt.close(fig)
