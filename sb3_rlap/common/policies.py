@@ -55,9 +55,8 @@ class RewardModelPolicy(BasePolicy):
         kwargs = dict(self.reward_optimizer_kwargs)
         if "foreach" in inspect.signature(self.reward_optimizer_class).parameters and not kwargs.get("fused"):
             # One multi-tensor step, not a Python loop over the parameters: on the CPU the same kernels in
-            # the same order (bitwise the same parameters, tested), a little less Python per step (measured
-            # 0.10 vs 0.15 ms per step). Not with fused=True, which excludes it (and is
-            # faster still, though not bitwise the same).
+            # the same order (bitwise the same parameters, tested), a little less Python per step. Not with
+            # fused=True, which excludes it (and is faster still, though not bitwise the same).
             kwargs.setdefault("foreach", True)
         # At the optimizer's default rate: the algorithm sets its reward_learning_rate on it.
         self.reward_model.optimizer = self.reward_optimizer_class(self.reward_model.parameters(), **kwargs)
@@ -90,9 +89,8 @@ class RewardModelPolicy(BasePolicy):
         """As SB3's (the actor and the critic), plus the reward model.
 
         SB3 switches modes at every ``predict()`` and ``train()`` call, and ``Module.train`` walks every
-        submodule through ``Module.__setattr__``: 162 us against 7 us for the pair of switches each environment
-        step makes, 2.8 % of a step of DDPG's ``learn()`` on a loaded machine
-        (``benchmarks/private_api_speed.py``). Where no submodule overrides ``train``, the same flags are set
+        submodule through ``Module.__setattr__``, twenty times the cost of setting the flags, for the pair of
+        switches each environment step makes. Where no submodule overrides ``train``, the same flags are set
         directly on a module list cached by the owners' identity.
         """
         owners = (self.actor, self.critic, self.reward_model)

@@ -20,8 +20,7 @@ of the observations (CPU or CUDA), with the operators and settings of pymoo's de
 
 Why it is fast at these sizes: the cost is the number of tensor operations per generation, not
 arithmetic, so each generation is a fixed, short sequence of batched operations (no Python loop
-over states or individuals, no host synchronisation): 76 kernels for NSGA-II (31 for the GA), the
-reward model's own excluded, counted by ``benchmarks/planner_speed.py``. A search writes each
+over states or individuals, no host synchronisation), the reward model's own kernels aside. A search writes each
 generation into the same tensors (kept between plans of the same batch size), so the views and
 scratch tensors of a generation are made once, not per generation. Survivors are kept sorted
 by ``(rank, -crowding)``: a tournament between two positions is then won by the smaller position,

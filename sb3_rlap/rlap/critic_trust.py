@@ -22,8 +22,10 @@ from sb3_rlap.common.statistics import spearman
 
 #: Fewer transitions of completed episodes than this give no estimate (NaN).
 MIN_TRANSITIONS = 100
-#: Realised returns whose standard deviation is at most this share of their mean magnitude give no estimate.
-FLAT_RETURNS = 0.02
+#: Realised returns whose standard deviation is at most this share of their mean magnitude give no estimate: every
+#: episode reaching its time limit with about the same reward a step, they differ by the bootstrap's error alone.
+#: Where the returns rank a critic (episodes that fail, rewards that vary), the share is several times larger.
+FLAT_RETURNS = 0.15
 
 
 @dataclass
