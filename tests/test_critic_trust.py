@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import pytest
 import torch as th
@@ -11,11 +13,13 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_rlap import RLAP_MOP
+from sb3_rlap.common.statistics import spearman
 from sb3_rlap.planners import MultiObjectivePlanner, PlanResult
 from sb3_rlap.rlap.critic_trust import MIN_TRANSITIONS, CriticTrust, hardly_differ, realised_returns
 from tests.conftest import CARTPOLE, tiny_kwargs
 
 GAMMA = 0.9
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def buffer_of(episodes: list[tuple[list[float], bool]], running: int = 0, size: int = 64) -> ReplayBuffer:
@@ -175,3 +179,26 @@ def test_predict_with_planning_follows_the_models_guards(planning: str) -> None:
     assert np.allclose(unguarded, high)
     expected = np.where(prefers_plan.numpy()[:, None], high, own) if planning == "guarded" else unguarded
     assert np.allclose(planned, expected)
+
+
+def test_a_recorded_double_pendulum_is_not_estimated_once_balanced_and_the_cart_pole_always_is() -> None:
+    """The windows ``benchmarks/critic_trust_flat/record.py`` stored: on InvertedDoublePendulum-v5 the rank estimate
+    fell from 0.95 to between -0.15 and 0.26 once every episode reached the time limit, while the critic had
+    learned; those windows are not estimated, the cart-pole's and the learning ones are. The window where the limit
+    is first reached (half the episodes truncated) is estimated, at 0.45: there the trust ends all the same."""
+    windows = np.load(ROOT / "benchmarks" / "critic_trust_flat" / "windows.npz")
+    flat = {name: hardly_differ(windows[f"{name}_returns"]) for name in {key.rsplit("_", 1)[0] for key in windows}}
+    assert flat == {
+        "cartpole_3000": False,
+        "cartpole_6000": False,
+        "double_pendulum_3000": False,
+        "double_pendulum_11000": False,
+        "double_pendulum_12000": True,
+        "double_pendulum_16000": True,
+    }
+    trust, held = CriticTrust(threshold=0.8, exit_threshold=0.5), []
+    for step in (3000, 11000, 12000, 16000):
+        returns, q = windows[f"double_pendulum_{step}_returns"], windows[f"double_pendulum_{step}_q"]
+        trust.record(float("nan") if hardly_differ(returns) else spearman(q, returns))
+        held.append(trust.trusted)
+    assert held == [True, False, False, False] and np.isnan(trust.value)
