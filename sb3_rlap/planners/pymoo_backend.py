@@ -1,15 +1,12 @@
-"""pymoo backend: NSGA-II (RLAP-MOP) and a single-objective GA (RLAP-SOP), one state at a time.
+"""pymoo backend: NSGA-II (RLAP-MOP) and a single-objective GA (RLAP-SOP), pymoo's algorithms over arrays.
 
-Each plan is one ``pymoo.optimize.minimize`` run on a vectorised :class:`ActionProblem` that
-evaluates the whole population with one forward pass of the reward model. Duplicate elimination
-is off: on a continuous box duplicates are rare and pymoo's check costs a large share of a plan.
-
-Per-call set-up kept small, without changing a single random draw or result: ``minimize`` runs
-the freshly built algorithm itself (``copy_algorithm=False``: its default deep copy of a fresh
-object costs time and changes nothing), without the progress output that pymoo deep-copies at every run and
-prints only with ``verbose=True`` (``output=None``), and the "optimum" pymoo recomputes after every generation
-(a non-dominated filter of the population, used only by ``result()`` under an ``n_gen``
-termination) is computed once, after the last generation, and only where it is used (the GA's).
+A plan runs pymoo's ``NSGA2`` or ``GA`` (duplicate elimination off: on a continuous box duplicates are rare and
+pymoo's check costs a large share of a plan) once per state, all the batch's searches together, on arrays
+(:mod:`sb3_rlap.planners.pymoo_arrays`): pymoo's operators and random draws without its per-generation
+``Population`` objects. Each state's search draws from its own generator, seeded from the planner's ``rng`` as a
+``pymoo.optimize.minimize(problem, algorithm, ("n_gen", n), seed=...)`` run per state would be, and its final
+population is that run's bit for bit (``tests/test_pymoo_arrays.py``). An :class:`ActionProblem` evaluates every
+state's population in one forward pass of the reward model per generation.
 """
 
 from __future__ import annotations
@@ -19,9 +16,8 @@ import torch as th
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem
-from pymoo.operators.sampling.rnd import FloatRandomSampling
-from pymoo.optimize import minimize
 
+from sb3_rlap.planners import pymoo_arrays
 from sb3_rlap.planners.base import (
     MultiObjectivePlanner,
     PairFunction,
@@ -30,28 +26,7 @@ from sb3_rlap.planners.base import (
     SingleObjectivePlanner,
     initial_population,
 )
-
-
-class _NSGA2(NSGA2):
-    """pymoo's ``NSGA2`` without the per-generation optimum (a non-dominated sort per generation, 6.7 % of a plan:
-    ``benchmarks/private_api_speed.py``; pymoo has no public switch for it): the planner reads the final
-    population."""
-
-    def _set_optimum(self, **kwargs) -> None:
-        pass
-
-
-class _GA(GA):
-    """pymoo's ``GA`` whose optimum is set once, by :func:`_best`, after the run."""
-
-    def _set_optimum(self, **kwargs) -> None:
-        pass
-
-
-def _best(algorithm: _GA) -> np.ndarray:
-    """The GA's result ``X`` as pymoo's ``minimize`` returns it, from the final population."""
-    GA._set_optimum(algorithm)
-    return algorithm.result().X
+from sb3_rlap.planners.pymoo_arrays import Front, Operators
 
 
 class ActionProblem(Problem):
@@ -74,21 +49,27 @@ class ActionProblem(Problem):
         out["F"] = -values.reshape(len(actions), -1).double().cpu().numpy()
 
 
+def _evaluator(problems: list[ActionProblem]) -> pymoo_arrays.Evaluate:
+    """The searches' evaluation, ``(B, N, d)`` -> ``(B, N, k)``: one forward pass per state, as a run per state
+    evaluates (a batch's rows need not come out of a matrix product with the bits they have alone)."""
+
+    def evaluate(X: np.ndarray) -> np.ndarray:
+        values = []
+        for problem, x in zip(problems, X):
+            out: dict = {}
+            problem._evaluate(x, out)
+            values.append(out["F"])
+        return np.stack(values)
+
+    return evaluate
+
+
 def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(2**31 - 1))
 
 
-def _sampling(
-    warm_start: th.Tensor | None, index: int, population_size: int, action_dim: int, rng: np.random.Generator
-) -> np.ndarray | FloatRandomSampling:
-    """pymoo's own uniform sampling, or an explicit warm-started initial population."""
-    if warm_start is None:
-        return FloatRandomSampling()
-    return initial_population(warm_start[index].cpu().numpy(), population_size, action_dim, rng)
-
-
 def _resumed(population: th.Tensor, batch: int, population_size: int, action_dim: int) -> np.ndarray:
-    """The populations to resume from as pymoo's initial ones (it evaluates them as its first generation)."""
+    """The populations to resume from as the searches' initial ones (evaluated as their first generation)."""
     if population.shape != (batch, population_size, action_dim):
         raise ValueError(
             f"populations to resume must have shape {(batch, population_size, action_dim)}, "
@@ -103,12 +84,13 @@ def _checked(n_generations: int) -> int:
     return int(n_generations)
 
 
-class _OneRunPerState:
-    """``plan`` and ``resume`` of a planner that runs pymoo once per state: a resumed run starts from the given
-    population (pymoo's sampling) and runs ``n_generations`` generations; ``_plan`` runs them."""
+class _ArraySearches:
+    """``plan`` and ``resume`` of a planner that runs a pymoo algorithm per state over arrays: a resumed search
+    starts from the given populations and runs ``n_generations`` generations of offspring; ``_plan`` runs them."""
 
     population_size: int
     action_dim: int
+    n_generations: int
 
     def plan(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
@@ -120,6 +102,42 @@ class _OneRunPerState:
     ) -> PlanResult:
         initial = _resumed(population, len(obs), self.population_size, self.action_dim)
         return self._plan(obs, model, rng, None, initial, _checked(n_generations))
+
+    def _start(
+        self, batch: int, rng: np.random.Generator, warm_start: th.Tensor | None, initial: np.ndarray | None
+    ) -> tuple[np.ndarray | None, list[np.random.Generator]]:
+        """Each state's initial population (``None``: the algorithm's sampling draws it) and generator, drawn from
+        ``rng`` state after state as one run per state draws them (a warm-started population, then the seed)."""
+        seeded = []
+        seeds = []
+        for i in range(batch):
+            if initial is None and warm_start is not None:
+                row = warm_start[i].cpu().numpy()
+                seeded.append(initial_population(row, self.population_size, self.action_dim, rng))
+            seeds.append(_seed(rng))
+        random_states = [np.random.default_rng(seed) for seed in seeds]
+        return (initial if initial is not None else np.stack(seeded) if seeded else None), random_states
+
+    def _search(
+        self,
+        obs: th.Tensor,
+        problems: list[ActionProblem],
+        algorithm: NSGA2 | GA,
+        rng: np.random.Generator,
+        warm_start: th.Tensor | None,
+        initial: np.ndarray | None,
+        n_offspring: int,
+    ) -> Front:
+        """The final populations of ``algorithm``'s run per state, fresh (``initial`` ``None``: ``n_generations``)
+        or resumed from ``initial`` ``(B, P, d)`` for ``n_offspring`` generations of offspring."""
+        operators = Operators.of(algorithm, problems[0])
+        start, random_states = self._start(len(obs), rng, warm_start, initial)
+        if start is None:
+            start = pymoo_arrays.sample(operators, self.population_size, random_states)
+        # pymoo counts the evaluated initial population as the first generation.
+        n_gen = self.n_generations if initial is None else n_offspring + 1
+        run = pymoo_arrays.nsga2 if isinstance(algorithm, NSGA2) else pymoo_arrays.ga
+        return run(operators, _evaluator(problems), start, n_gen, random_states)
 
     def _plan(
         self,
@@ -133,42 +151,29 @@ class _OneRunPerState:
         raise NotImplementedError
 
 
-class PymooNSGA2Planner(_OneRunPerState, MultiObjectivePlanner):
+class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
     """RLAP-MOP's planner on pymoo's ``NSGA2`` (see :class:`MultiObjectivePlanner`)."""
 
-    def _search_one(
+    def _front(
         self,
-        index: int,
-        state: th.Tensor,
+        obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
         warm_start: th.Tensor | None,
-        initial: np.ndarray | None = None,
-        n_offspring: int = 0,
+        initial: np.ndarray | None,
+        n_offspring: int,
     ) -> tuple[th.Tensor, th.Tensor]:
-        """One NSGA-II run for ``state`` ``(obs_dim,)``: final population ``(1, P, d)`` and ranks ``(1, P)``.
-
-        :param initial: populations ``(B, P, d)`` to resume from (row ``index`` is this state's), then
-            ``n_offspring`` generations; ``None``: a fresh search of ``n_generations``
-        """
         objectives = self.planning_objectives
 
         def planning_values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             return model.predict_rewards(states, actions)[:, objectives]
 
-        problem = ActionProblem(state.unsqueeze(0), planning_values, self.action_dim, len(objectives))
-        if initial is None:
-            sampling = _sampling(warm_start, index, self.population_size, self.action_dim, rng)
-            n_gen = self.n_generations
-        else:
-            # pymoo counts the evaluated initial population as the first generation.
-            sampling, n_gen = initial[index], n_offspring + 1
-        algorithm = _NSGA2(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False, output=None)
-        termination = ("n_gen", n_gen)
-        result = minimize(problem, algorithm, termination, copy_algorithm=False, seed=_seed(rng), verbose=False)
-        population = th.as_tensor(result.pop.get("X"), dtype=th.float32, device=state.device).unsqueeze(0)
-        rank = th.as_tensor(result.pop.get("rank").astype(np.int64), device=state.device).unsqueeze(0)
-        return population, rank
+        problems = [ActionProblem(state[None], planning_values, self.action_dim, len(objectives)) for state in obs]
+        algorithm = NSGA2(pop_size=self.population_size, eliminate_duplicates=False, output=None)
+        front = self._search(obs, problems, algorithm, rng, warm_start, initial, n_offspring)
+        population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
+        assert front.rank is not None
+        return population, th.as_tensor(front.rank, device=obs.device)
 
     def search(
         self,
@@ -182,9 +187,7 @@ class PymooNSGA2Planner(_OneRunPerState, MultiObjectivePlanner):
         """Final populations ``(B, P, d)`` and their ranks ``(B, P)``, one NSGA-II run per state
         (as :meth:`plan` runs them, without the final selection; with ``initial`` as :meth:`resume` does)."""
         start = None if initial is None else _resumed(initial, len(obs), self.population_size, self.action_dim)
-        n_offspring = _checked(n_offspring)
-        runs = [self._search_one(i, state, model, rng, warm_start, start, n_offspring) for i, state in enumerate(obs)]
-        return th.cat([population for population, _ in runs]), th.cat([rank for _, rank in runs])
+        return self._front(obs, model, rng, warm_start, start, _checked(n_offspring))
 
     def _plan(
         self,
@@ -195,21 +198,19 @@ class PymooNSGA2Planner(_OneRunPerState, MultiObjectivePlanner):
         initial: np.ndarray | None = None,
         n_offspring: int = 0,
     ) -> PlanResult:
-        actions, sizes, spreads, populations = [], [], [], []
-        for i, state in enumerate(obs):
-            population, rank = self._search_one(i, state, model, rng, warm_start, initial, n_offspring)
+        population, rank = self._front(obs, model, rng, warm_start, initial, n_offspring)
+        actions, sizes, spreads = [], [], []
+        # State by state, as for the evaluations: the critic's values of a batch's rows may differ in the last bit.
+        for i in range(len(obs)):
             with th.no_grad():
-                chosen, front_size, spread = self.choose(state.unsqueeze(0), population, rank, model)
+                chosen, front_size, spread = self.choose(obs[i : i + 1], population[i : i + 1], rank[i : i + 1], model)
             actions.append(chosen[0].cpu().numpy())
             sizes.append(int(front_size[0]))
             spreads.append(float(spread[0]))
-            populations.append(population)
-        return PlanResult(
-            np.asarray(actions, dtype=np.float32), np.asarray(sizes), th.cat(populations), np.asarray(spreads)
-        )
+        return PlanResult(np.asarray(actions, dtype=np.float32), np.asarray(sizes), population, np.asarray(spreads))
 
 
-class PymooGAPlanner(_OneRunPerState, SingleObjectivePlanner):
+class PymooGAPlanner(_ArraySearches, SingleObjectivePlanner):
     """RLAP-SOP's planner on pymoo's single-objective ``GA`` (see :class:`SingleObjectivePlanner`)."""
 
     def _plan(
@@ -226,18 +227,10 @@ class PymooGAPlanner(_OneRunPerState, SingleObjectivePlanner):
         def weighted_sum(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             return self.fitness(states, actions, model)
 
-        actions, populations = [], []
-        for i, state in enumerate(obs):
-            problem = ActionProblem(state.unsqueeze(0), weighted_sum, self.action_dim, 1)
-            if initial is None:
-                sampling = _sampling(warm_start, i, self.population_size, self.action_dim, rng)
-                n_gen = self.n_generations
-            else:
-                sampling, n_gen = initial[i], n_offspring + 1  # the evaluated initial population is pymoo's first
-            algorithm = _GA(pop_size=self.population_size, sampling=sampling, eliminate_duplicates=False, output=None)
-            minimize(problem, algorithm, ("n_gen", n_gen), copy_algorithm=False, seed=_seed(rng), verbose=False)
-            actions.append(np.asarray(_best(algorithm), dtype=np.float32).reshape(self.action_dim))
-            # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
-            populations.append(algorithm.pop.get("X"))
-        population = th.as_tensor(np.asarray(populations), dtype=th.float32, device=obs.device)
-        return PlanResult(np.asarray(actions, dtype=np.float32), np.ones(len(obs), dtype=np.int64), population)
+        problems = [ActionProblem(state[None], weighted_sum, self.action_dim, 1) for state in obs]
+        algorithm = GA(pop_size=self.population_size, eliminate_duplicates=False, output=None)
+        front = self._search(obs, problems, algorithm, rng, warm_start, initial, n_offspring)
+        # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
+        population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
+        actions = pymoo_arrays.best(front).astype(np.float32)
+        return PlanResult(actions, np.ones(len(obs), dtype=np.int64), population)
