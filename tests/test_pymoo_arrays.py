@@ -23,7 +23,7 @@ from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, PlanningModel, PlanResult
 from sb3_rlap.planners.base import MultiObjectivePlanner, Planner, SingleObjectivePlanner, initial_population
-from sb3_rlap.planners.pymoo_arrays import Operators, best, ga, nsga2, sample
+from sb3_rlap.planners.pymoo_arrays import Operators, best, crowding_distances, ga, nsga2, sample
 
 th.set_num_threads(1)
 
@@ -220,3 +220,17 @@ def test_the_array_algorithms_are_pymoos(algorithm_class, n_obj, pop_size, n_gen
             np.testing.assert_array_equal(front.crowding[i], result.pop.get("crowding"))
         else:
             np.testing.assert_array_equal(best(front)[i], result.X)
+
+
+@pytest.mark.parametrize("n_obj", [1, 2, 3])
+def test_crowding_distances_of_many_fronts_are_pymoos_front_by_front(n_obj):
+    """Fronts of one to twelve individuals, ties, duplicates and constant objectives: each front's distances are
+    pymoo's ``"cd"`` crowding function's, bit for bit."""
+    crowding = NSGA2().survival.crowding_func
+    rng = np.random.default_rng(n_obj)
+    sizes = np.array([1, 2, 3, 12, 5, 2, 7, 4])
+    values = np.round(4 * rng.standard_normal((sizes.sum(), n_obj))) / 4
+    values[sizes[:3].sum() : sizes[:4].sum(), 0] = 0.5  # one front with a constant objective
+    starts = np.cumsum(sizes) - sizes
+    expected = np.concatenate([crowding.do(values[s : s + n], n_remove=0) for s, n in zip(starts, sizes)])
+    np.testing.assert_array_equal(crowding_distances(values, sizes), expected)

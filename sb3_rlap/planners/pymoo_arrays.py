@@ -79,7 +79,9 @@ def _winners(
     ``compare(..., return_random_if_equal=True)`` draw, tournament after tournament, from the search's generator."""
     winners = np.where(a_wins, a, b)
     for row, column in zip(*np.nonzero(~a_wins & ~b_wins)):
-        winners[row, column] = random_states[row].choice([a[row, column], b[row, column]])
+        # compare()'s random_state.choice([a, b]) draws integers(0, 2): the same draw, without building an array.
+        if random_states[row].integers(2) == 0:
+            winners[row, column] = a[row, column]
     return winners.reshape(len(winners), -1, 2)
 
 
@@ -153,33 +155,35 @@ def mate(
     return np.stack(offspring)
 
 
-def rank_and_crowding(
-    survival: RankAndCrowding, F: np.ndarray, n_survive: int, rs: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``RankAndCrowding._do`` (no constraints) for one search's objectives ``(N, k)``: the survivors' indices, in
-    pymoo's order, and the rank and crowding distance of every individual it ranked (the others keep ``-1`` and 0).
+def crowding_distances(values: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """pymoo's crowding distance (``calc_crowding_distance``, NSGA-II's ``"cd"`` crowding function) of many fronts at
+    once, bit for bit: ``values`` ``(n, k)`` holds the fronts' objectives, front after front, each in the order the
+    non-dominated sorting gave it, ``sizes`` the fronts' lengths; returns each individual's distance ``(n,)``.
 
-    The fronts are taken whole until the one that does not fit, whose least crowded individuals survive (ties broken
-    by the survival's randomized argsort, one permutation of the front drawn from ``rs``)."""
-    F = F.astype(float, copy=False)
-    n_survive = min(n_survive, len(F))
-    rank = np.full(len(F), -1, dtype=np.int64)
-    crowding = np.zeros(len(F))
-    survivors: list[np.ndarray] = []
-    n_survivors = 0
-    for k, front in enumerate(survival.nds.do(F, n_stop_if_ranked=n_survive)):
-        if n_survivors + len(front) > n_survive:
-            n_remove = n_survivors + len(front) - n_survive
-            crowding_of_front = survival.crowding_func.do(F[front, :], n_remove=n_remove)
-            kept = randomized_argsort(crowding_of_front, order="descending", method="numpy", random_state=rs)
-            survivors.append(front[kept[:-n_remove]])
-        else:
-            crowding_of_front = survival.crowding_func.do(F[front, :], n_remove=0)
-            survivors.append(front)
-        rank[front] = k
-        crowding[front] = crowding_of_front
-        n_survivors += len(survivors[-1])
-    return np.concatenate(survivors), rank, crowding
+    pymoo computes it front by front; here every front's objectives are sorted in one stable sort (by front, then by
+    value: each front's members in pymoo's merge-sort order) and the same arithmetic runs on all of them.
+    """
+    n_obj = values.shape[1]
+    columns = np.arange(n_obj)
+    segment = np.repeat(np.arange(len(sizes)), sizes)
+    by_value = np.argsort(values, axis=0, kind="stable")
+    order = by_value[np.argsort(segment[by_value], axis=0, kind="stable"), columns]
+    ordered = values[order, columns]
+    ends = np.cumsum(sizes) - 1
+    starts = ends - sizes + 1
+    # Within each front, pymoo's vstack([F, inf]) - vstack([-inf, F]), divided by the front's range (NaN if 0).
+    below, above = np.roll(ordered, 1, axis=0), np.roll(ordered, -1, axis=0)
+    below[starts], above[ends] = -np.inf, np.inf
+    norm = (ordered[ends] - ordered[starts])[segment]
+    norm[norm == 0] = np.nan
+    to_last, to_next = (ordered - below) / norm, (above - ordered) / norm
+    to_last[np.isnan(to_last)] = 0.0
+    to_next[np.isnan(to_next)] = 0.0
+    both = np.empty_like(ordered)
+    both[order, columns] = to_last + to_next
+    distance = np.sum(both, axis=1) / n_obj
+    distance[(sizes <= 2)[segment]] = np.inf  # FunctionalDiversity: fronts of one or two individuals
+    return distance
 
 
 @dataclass
@@ -193,16 +197,36 @@ class Front:
     crowding: np.ndarray | None = None
 
 
-def _survive_nsga2(
-    operators: Operators, X: np.ndarray, F: np.ndarray, n_survive: int, random_states: Sequence[np.random.Generator]
+def rank_and_crowding(
+    survival: RankAndCrowding,
+    X: np.ndarray,
+    F: np.ndarray,
+    n_survive: int,
+    random_states: Sequence[np.random.Generator],
 ) -> Front:
-    """NSGA-II's survival of each search's individuals ``X`` ``(B, N, d)``, ``F`` ``(B, N, k)``."""
+    """``RankAndCrowding._do`` (no constraints) of each search's individuals ``X`` ``(B, N, d)``, ``F`` ``(B, N, k)``:
+    the fronts of the survival's non-dominated sorting, whole, until the one that does not fit, whose most crowded
+    individuals survive (ties broken by the survival's randomized argsort: a permutation of the front drawn from
+    the search's generator); the survivors in pymoo's order, with their ranks and crowding distances."""
+    n_survive = min(n_survive, F.shape[1])
+    fronts = [survival.nds.do(values.astype(float, copy=False), n_stop_if_ranked=n_survive) for values in F]
+    members = [np.concatenate(search) for search in fronts]
+    sizes = np.array([len(front) for search in fronts for front in search])
+    distances = crowding_distances(np.concatenate([values[m] for values, m in zip(F, members)]), sizes)
     picks, ranks, crowdings = [], [], []
-    for values, rs in zip(F, random_states):
-        survivors, rank, crowding = rank_and_crowding(operators.survival, values, n_survive, rs)  # type: ignore[arg-type]
-        picks.append(survivors)
-        ranks.append(rank[survivors])
-        crowdings.append(crowding[survivors])
+    start = 0
+    for search, ranked, rs in zip(fronts, members, random_states):
+        crowding = distances[start : start + len(ranked)]
+        start += len(ranked)
+        rank = np.repeat(np.arange(len(search)), [len(front) for front in search])
+        kept = np.arange(len(ranked))
+        if len(ranked) > n_survive:
+            last = len(ranked) - len(search[-1])
+            order = randomized_argsort(crowding[last:], order="descending", method="numpy", random_state=rs)
+            kept = np.concatenate((kept[:last], last + order[: n_survive - last]))
+        picks.append(ranked[kept])
+        ranks.append(rank[kept])
+        crowdings.append(crowding[kept])
     index = np.stack(picks)
     return Front(_gather(X, index), _gather(F, index), np.stack(ranks), np.stack(crowdings))
 
@@ -219,14 +243,14 @@ def nsga2(
     pop_size = X.shape[1]
     n_matings = math.ceil(pop_size / 2)
     # NSGA2 ranks the initial population (advance_after_initial_infill): one front after another, no draw.
-    front = _survive_nsga2(operators, X, evaluate(X), pop_size, random_states)
+    front = rank_and_crowding(operators.survival, X, evaluate(X), pop_size, random_states)  # type: ignore[arg-type]
     for _ in range(n_gen - 1):
         assert front.crowding is not None
         parents = dominance_and_crowding_tournament(front.F, front.crowding, n_matings, random_states)
         offspring = mate(operators, front.X, parents, pop_size, random_states)
         merged_X = np.concatenate((front.X, offspring), axis=1)
         merged_F = np.concatenate((front.F, evaluate(offspring)), axis=1)
-        front = _survive_nsga2(operators, merged_X, merged_F, pop_size, random_states)
+        front = rank_and_crowding(operators.survival, merged_X, merged_F, pop_size, random_states)  # type: ignore[arg-type]
     return front
 
 

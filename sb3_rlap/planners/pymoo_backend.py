@@ -11,6 +11,9 @@ state's population in one forward pass of the reward model per generation.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numpy as np
 import torch as th
 from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -47,6 +50,17 @@ class ActionProblem(Problem):
         with th.no_grad():
             values = self.objectives(self.obs.expand(len(actions), -1), actions)
         out["F"] = -values.reshape(len(actions), -1).double().cpu().numpy()
+
+
+def _at_rows(
+    predict: Callable[[th.Tensor], th.Tensor],
+    values: Callable[[th.Tensor], th.Tensor],
+    states: th.Tensor,
+    actions: th.Tensor,
+) -> th.Tensor:
+    """An :class:`ActionProblem`'s objectives: ``values`` of ``predict(actions)``, the reward model at the rows of
+    the problem's state that ``predict`` was built for (``states``)."""
+    return values(predict(actions))
 
 
 def _evaluator(problems: list[ActionProblem]) -> pymoo_arrays.Evaluate:
@@ -121,15 +135,24 @@ class _ArraySearches:
     def _search(
         self,
         obs: th.Tensor,
-        problems: list[ActionProblem],
+        model: PlanningModel,
+        values: Callable[[th.Tensor], th.Tensor],
+        n_obj: int,
         algorithm: NSGA2 | GA,
         rng: np.random.Generator,
         warm_start: th.Tensor | None,
         initial: np.ndarray | None,
         n_offspring: int,
     ) -> Front:
-        """The final populations of ``algorithm``'s run per state, fresh (``initial`` ``None``: ``n_generations``)
-        or resumed from ``initial`` ``(B, P, d)`` for ``n_offspring`` generations of offspring."""
+        """The final populations of ``algorithm``'s run per state, maximising ``values`` ``(P, m) -> (P, n_obj)`` of
+        the reward model's outputs, fresh (``initial`` ``None``: ``n_generations``) or resumed from ``initial``
+        ``(B, P, d)`` for ``n_offspring`` generations of offspring."""
+        problems = []
+        for state in obs:
+            # The state's features extracted once per search (PlanningModel.at_states: the same outputs).
+            predict = model.at_states(state[None].expand(self.population_size, -1))
+            objectives = functools.partial(_at_rows, predict, values)
+            problems.append(ActionProblem(state[None], objectives, self.action_dim, n_obj))
         operators = Operators.of(algorithm, problems[0])
         start, random_states = self._start(len(obs), rng, warm_start, initial)
         if start is None:
@@ -163,14 +186,14 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
         initial: np.ndarray | None,
         n_offspring: int,
     ) -> tuple[th.Tensor, th.Tensor]:
-        objectives = self.planning_objectives
+        index = th.as_tensor(self.planning_objectives, device=obs.device)
 
-        def planning_values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
-            return model.predict_rewards(states, actions)[:, objectives]
+        def planning_values(outputs: th.Tensor) -> th.Tensor:
+            return outputs.index_select(1, index)
 
-        problems = [ActionProblem(state[None], planning_values, self.action_dim, len(objectives)) for state in obs]
         algorithm = NSGA2(pop_size=self.population_size, eliminate_duplicates=False, output=None)
-        front = self._search(obs, problems, algorithm, rng, warm_start, initial, n_offspring)
+        n_obj = len(self.planning_objectives)
+        front = self._search(obs, model, planning_values, n_obj, algorithm, rng, warm_start, initial, n_offspring)
         population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
         assert front.rank is not None
         return population, th.as_tensor(front.rank, device=obs.device)
@@ -224,12 +247,11 @@ class PymooGAPlanner(_ArraySearches, SingleObjectivePlanner):
     ) -> PlanResult:
         """One GA run per state, fresh or (``initial``: ``(B, P, d)``) resumed for ``n_offspring`` generations."""
 
-        def weighted_sum(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
-            return self.fitness(states, actions, model)
+        def weighted_sum(outputs: th.Tensor) -> th.Tensor:
+            return self.weighted_sum(outputs, model)
 
-        problems = [ActionProblem(state[None], weighted_sum, self.action_dim, 1) for state in obs]
         algorithm = GA(pop_size=self.population_size, eliminate_duplicates=False, output=None)
-        front = self._search(obs, problems, algorithm, rng, warm_start, initial, n_offspring)
+        front = self._search(obs, model, weighted_sum, 1, algorithm, rng, warm_start, initial, n_offspring)
         # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
         population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
         actions = pymoo_arrays.best(front).astype(np.float32)
