@@ -49,7 +49,7 @@ class ActionProblem(Problem):
         actions = th.as_tensor(x, dtype=th.float32, device=self.obs.device)
         with th.no_grad():
             values = self.objectives(self.obs.expand(len(actions), -1), actions)
-        out["F"] = -values.reshape(len(actions), -1).double().cpu().numpy()
+        out["F"] = np.negative(values.reshape(len(actions), -1).cpu().numpy(), dtype=np.float64)
 
 
 def _at_rows(
@@ -68,12 +68,12 @@ def _evaluator(problems: list[ActionProblem]) -> pymoo_arrays.Evaluate:
     evaluates (a batch's rows need not come out of a matrix product with the bits they have alone)."""
 
     def evaluate(X: np.ndarray) -> np.ndarray:
-        values = []
-        for problem, x in zip(problems, X):
+        values = np.empty((*X.shape[:2], problems[0].n_obj))
+        for problem, x, row in zip(problems, X, values):
             out: dict = {}
             problem._evaluate(x, out)
-            values.append(out["F"])
-        return np.stack(values)
+            row[:] = out["F"]
+        return values
 
     return evaluate
 
@@ -186,10 +186,12 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
         initial: np.ndarray | None,
         n_offspring: int,
     ) -> tuple[th.Tensor, th.Tensor]:
-        index = th.as_tensor(self.planning_objectives, device=obs.device)
+        objectives = self.planning_objectives
+        every = objectives == list(range(len(self.objective_weights)))
+        index = th.as_tensor(objectives, device=obs.device)
 
         def planning_values(outputs: th.Tensor) -> th.Tensor:
-            return outputs.index_select(1, index)
+            return outputs if every else outputs.index_select(1, index)
 
         algorithm = NSGA2(pop_size=self.population_size, eliminate_duplicates=False, output=None)
         n_obj = len(self.planning_objectives)
