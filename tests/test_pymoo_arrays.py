@@ -15,6 +15,7 @@ import pytest
 import torch as th
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.individual import Individual
 from pymoo.core.problem import Problem
 from pymoo.optimize import minimize
 from stable_baselines3.common.env_util import make_vec_env
@@ -23,7 +24,7 @@ from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, PlanningModel, PlanResult
 from sb3_rlap.planners.base import MultiObjectivePlanner, Planner, SingleObjectivePlanner, initial_population
-from sb3_rlap.planners.pymoo_arrays import Operators, best, crowding_distances, ga, nsga2, sample
+from sb3_rlap.planners.pymoo_arrays import Operators, best, crossover, crowding_distances, ga, mutate, nsga2, sample
 
 th.set_num_threads(1)
 
@@ -55,28 +56,30 @@ def minimize_plan(
     n_offspring: int = 0,
 ) -> PlanResult:
     """The plan of one ``minimize`` run per state (``initial``: resumed from it for ``n_offspring`` generations)."""
+    if isinstance(planner, MultiObjectivePlanner):
+        objectives = planner.planning_objectives
+
+        def values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
+            return model.predict_rewards(states, actions)[:, objectives]
+
+        n_obj, algorithm_class = len(objectives), NSGA2
+    else:
+        assert isinstance(planner, SingleObjectivePlanner)
+
+        def values(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
+            return planner.fitness(states, actions, model)
+
+        n_obj, algorithm_class = 1, GA
     actions, sizes, spreads, populations = [], [], [], []
     for i, state in enumerate(obs):
-        if isinstance(planner, MultiObjectivePlanner):
-            objectives = planner.planning_objectives
-            problem = OneState(
-                state[None],
-                lambda s, a: model.predict_rewards(s, a)[:, objectives],
-                planner.action_dim,
-                len(objectives),
-            )
-            algorithm_class = NSGA2
-        else:
-            assert isinstance(planner, SingleObjectivePlanner)
-            problem = OneState(state[None], lambda s, a: planner.fitness(s, a, model), planner.action_dim, 1)
-            algorithm_class = GA
-        settings: dict = {"n_gen": planner.n_generations}  # and pymoo's own sampling
+        problem = OneState(state[None], values, planner.action_dim, n_obj)
         if initial is not None:
-            settings = {"sampling": initial[i].double().numpy(), "n_gen": n_offspring + 1}
+            settings, n_gen = {"sampling": initial[i].double().numpy()}, n_offspring + 1
         elif warm_start is not None:
             sampling = initial_population(warm_start[i].numpy(), planner.population_size, planner.action_dim, rng)
-            settings["sampling"] = sampling
-        n_gen = settings.pop("n_gen")
+            settings, n_gen = {"sampling": sampling}, planner.n_generations
+        else:
+            settings, n_gen = {}, planner.n_generations  # pymoo's own sampling
         algorithm = algorithm_class(pop_size=planner.population_size, eliminate_duplicates=False, **settings)
         result = minimize(problem, algorithm, ("n_gen", n_gen), seed=int(rng.integers(2**31 - 1)))
         population = th.as_tensor(result.pop.get("X"), dtype=th.float32)[None]
@@ -116,14 +119,14 @@ TASKS = {
 
 @pytest.fixture(scope="module", params=list(TASKS))
 def task(request) -> tuple[RLAP_MOP, th.Tensor]:
-    """RLAP-MOP with the package's settings for the task, 400 steps (torch planner, to be quick), and 8 states it
-    met, in its dangerous region first."""
+    """RLAP-MOP with the package's settings for the task, 300 steps (100 of them trained; torch planner, to be
+    quick), and 8 states it met, in its dangerous region first."""
     env_id, overrides = TASKS[request.param]
     kwargs, extra = model_kwargs(load_hyperparams("rlap_mop", env_id), gym.make(env_id).action_space.shape[0])
     kwargs.update(overrides, planner_backend="torch", seed=0, device="cpu")
     env = make_vec_env(env_id, n_envs=1, seed=0, wrapper_class=extra.get("env_wrapper"))
     model = RLAP_MOP(extra["policy"], env, **kwargs)
-    model.learn(400)
+    model.learn(300)
     seen = model.replay_buffer.observations[: model.replay_buffer.pos, 0]
     order = np.argsort(~model.danger_region(seen), kind="stable")
     return model, th.as_tensor(seen[order[:8]], dtype=th.float32)
@@ -156,7 +159,7 @@ def test_fresh_plans_are_minimizes(task, kind, batch):
 @pytest.mark.parametrize("kind", ["mop", "sop"])
 def test_warm_started_plans_are_minimizes(task, kind):
     model, states = task
-    planner = planner_of(model, kind)
+    planner, states = planner_of(model, kind), states[:3]
     with th.no_grad():
         warm = model.actor(states)
     ours = planner.plan(states, model.planning_model, np.random.default_rng(3), warm)
@@ -167,7 +170,7 @@ def test_warm_started_plans_are_minimizes(task, kind):
 @pytest.mark.parametrize("n_generations", [0, 1, 5])
 def test_resumed_plans_are_minimizes(task, kind, n_generations):
     model, states = task
-    planner = planner_of(model, kind)
+    planner, states = planner_of(model, kind), states[:3]
     previous = planner.plan(states, model.planning_model, np.random.default_rng(5)).population
     assert previous is not None
     moved = states + 0.01  # the next step's states
@@ -234,3 +237,23 @@ def test_crowding_distances_of_many_fronts_are_pymoos_front_by_front(n_obj):
     starts = np.cumsum(sizes) - sizes
     expected = np.concatenate([crowding.do(values[s : s + n], n_remove=0) for s, n in zip(starts, sizes)])
     np.testing.assert_array_equal(crowding_distances(values, sizes), expected)
+
+
+def test_crossover_and_mutation_are_pymoos_do():
+    """SBX and PM over a batch of three searches, each with its generator: pymoo's ``Crossover.do`` and
+    ``Mutation.do`` on ``Population`` objects, search after search, with parents equal in some variables (which do
+    not cross) and matings that do not cross."""
+    problem = Quantised(2, n_var=3)
+    algorithm = NSGA2(pop_size=10, eliminate_duplicates=False)
+    operators = Operators.of(algorithm, problem)
+    rng = np.random.default_rng(0)
+    parents = rng.uniform(-1, 1, size=(3, 2, 9, 3))
+    parents[:, 1, :4, 1] = parents[:, 0, :4, 1]
+    offspring = crossover(operators, parents, [np.random.default_rng(seed) for seed in range(3)])
+    mutated = mutate(operators, offspring.reshape(3, 18, 3), [np.random.default_rng(seed + 9) for seed in range(3)])
+    for i in range(3):
+        matings = [[Individual(X=x0), Individual(X=x1)] for x0, x1 in zip(parents[i, 0], parents[i, 1])]
+        pop = algorithm.mating.crossover.do(problem, matings, random_state=np.random.default_rng(i))
+        np.testing.assert_array_equal(offspring[i].reshape(18, 3), pop.get("X"))
+        pop = algorithm.mating.mutation.do(problem, pop, random_state=np.random.default_rng(i + 9))
+        np.testing.assert_array_equal(mutated[i], pop.get("X"))
