@@ -6,11 +6,14 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
    ``learning_starts=200``, ``NormalActionNoise(0, 0.1)``, every other argument SB3's default):
    the ``learn`` wall time of SB3's own ``DDPG`` and of RLAP-MOP and RLAP-SOP with each planner
    backend, each over DDPG's, the planned fraction of the steps, the time inside the planner and
-   the DDPG step time (``learn`` wall time / steps), the unit of the "DDPG steps/plan" column;
+   the DDPG step time (``learn`` wall time / steps), the unit of the "DDPG steps/plan" column; and each
+   algorithm's time with the pymoo planner over its time with the torch planner;
 2. milliseconds per plan (population 50, 20 generations) in DDPG steps (SB3 DDPG's step timed again,
-   interleaved with the plans, as the unit of this table): torch NSGA-II at batch 1
-   with a ``[50]`` and with SB3's default ``[400, 300]`` reward model and critic, pymoo NSGA-II at
-   batch 1, both at batch 16, and the GAs (RLAP-SOP) at batch 1; medians of interleaved repeats;
+   interleaved with the plans, as the unit of this table), per plan and per state: NSGA-II (RLAP-MOP) and the
+   GA (RLAP-SOP) of each backend at batch 1 and 8, beside one ``pymoo.optimize.minimize`` run per state (the
+   pymoo planner's path before it ran pymoo's algorithms over arrays: the same plans), each pymoo row over the
+   torch row of its batch, and torch NSGA-II with SB3's default ``[400, 300]`` reward model and critic at batch 1;
+   medians of interleaved repeats;
    the CUDA figures (batch 1, 16 and 256) when CUDA is available; and in the same unit RLAP's gradient
    step over DDPG's and its two additions to it: the reward model's regression step, and the imitation
    term (RLAP's gradient step less one with ``lambda = 0``);
@@ -21,7 +24,8 @@ Prints, from one process on one machine (one CPU thread, ``torch.set_num_threads
 5. the cost against the planned share: on ``sb3_rlap/MOCartPole-v1`` with the package's settings (the paper's,
    ``hyperparams/ddpg.yml`` and ``rlap_mop.yml``) and critic learning rate 2.5e-5, the training wall time of
    RLAP-MOP over the paper's DDPG baseline's at planned shares of about 5, 20 and 40 % (set by ``danger_fraction``),
-   with fresh searches and with warm-started ones (``warm_generations=5``), each planner backend;
+   with fresh searches and with warm-started ones (``warm_generations=5``), each planner backend, and each
+   configuration's line through its three runs read at 40 % planned;
 6. when CUDA is available, SB3's DDPG against RLAP-MOP (torch) end to end on the GPU with 16 envs.
 
 The problem is the one RLAP plans on: a reward model (``5 -> net_arch -> 2``) fitted to the log
@@ -48,8 +52,10 @@ import collections
 import functools
 import random
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -193,6 +199,19 @@ def ops_per_generation(model: PlanningModel, obs: th.Tensor) -> tuple[int, int, 
 
 #: SB3 DDPG steps per timed ``learn`` call of the plan table's unit, interleaved with the plans.
 UNIT_STEPS = 100
+#: The plan table's batches: one state, and the states of 8 envs in danger at once.
+PLAN_BATCHES = (1, 8)
+
+
+def _minimize_plan() -> Callable[..., object]:
+    """``minimize_plan(planner, obs, model, rng)``: the plan of one ``pymoo.optimize.minimize`` run per state, the
+    reference the tests hold the pymoo planners to (the repository's ``tests`` package, importable from its root)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from tests.test_pymoo_arrays import minimize_plan
+
+    return minimize_plan
+
+
 GRADIENT_STEP = "RLAP gradient steps"
 REWARD_STEP = "reward-model step"
 IMITATION = "imitation term"
@@ -232,17 +251,19 @@ def plan_table(repeats: int) -> dict[str, float]:
     planners = {
         (backend, kind): planner(backend, kind=kind) for backend in ("torch", "pymoo") for kind in ("mop", "sop")
     }
-    rows: dict[str, tuple[Planner, PlanningModel, int]] = {
-        "torch NSGA-II, [50]": (planners["torch", "mop"], small, 1),
-        "torch NSGA-II, [400, 300]": (planners["torch", "mop"], large, 1),
-        "pymoo NSGA-II, [50]": (planners["pymoo", "mop"], small, 1),
-        "torch GA, [50]": (planners["torch", "sop"], small, 1),
-        "pymoo GA, [50]": (planners["pymoo", "sop"], small, 1),
-        "torch NSGA-II, [50], batch 16": (planners["torch", "mop"], small, 16),
-        "pymoo NSGA-II, [50], batch 16": (planners["pymoo", "mop"], small, 16),
+    minimize_plan = _minimize_plan()
+    rows: dict[str, tuple[Callable[..., object], PlanningModel, int]] = {
+        "torch NSGA-II, [400, 300]": (planners["torch", "mop"].plan, large, 1)
     }
+    for batch in PLAN_BATCHES:
+        suffix = "" if batch == 1 else f", batch {batch}"
+        for kind, algorithm in (("mop", "NSGA-II"), ("sop", "GA")):
+            rows[f"torch {algorithm}, [50]{suffix}"] = (planners["torch", kind].plan, small, batch)
+            rows[f"pymoo {algorithm}, [50]{suffix}"] = (planners["pymoo", kind].plan, small, batch)
+            minimize = functools.partial(minimize_plan, planners["pymoo", kind])
+            rows[f"pymoo minimize {algorithm}, [50]{suffix}"] = (minimize, small, batch)
     runs: dict[str, Callable[[], object]] = {
-        name: functools.partial(p.plan, states[:batch], model, rng) for name, (p, model, batch) in rows.items()
+        name: functools.partial(plan, states[:batch], model, rng) for name, (plan, model, batch) in rows.items()
     }
     reps = {name: max(3, repeats // batch) for name, (_, _, batch) in rows.items()}
     ddpg = _make("DDPG", 0)
@@ -278,16 +299,25 @@ def plan_table(repeats: int) -> dict[str, float]:
     print(f"(wall); DDPG step = {ddpg_step_ms:.2f} ms: SB3 DDPG's learn() wall time per step, timed in calls of")
     print(f"{UNIT_STEPS} steps interleaved with the plans\n")
     header = f"{'planner, reward model and critic':<34}{'batch':>6}{'ms/plan':>10}{'CPU ms':>9}{'DDPG steps':>12}"
-    header += f"{'target':>8}"
+    header += f"{'per state':>11}{'x torch':>9}{'target':>10}"
     print(header)
     print("-" * len(header))
-    targets = {"torch NSGA-II, [50]": "1.5", "torch NSGA-II, [400, 300]": "3", "pymoo NSGA-II, [50]": "15"}
+    targets = {"torch NSGA-II, [50]": "1.5", "torch NSGA-II, [400, 300]": "3", "pymoo NSGA-II, [50]": "2x torch"}
     units = {}
     for name, (_, _, batch) in rows.items():
         t = result[name]
         units[name] = t["wall"] / ddpg_step_ms
-        label = name.replace(", batch 16", "")
-        print(f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{units[name]:>12.2f}{targets.get(name, ''):>8}")
+        label = name.split(", batch")[0]
+        # the same search with the torch backend, at the same batch
+        torch_row = name.replace("pymoo minimize ", "torch ").replace("pymoo ", "torch ")
+        versus = f"{t['wall'] / result[torch_row]['wall']:>9.2f}" if name.startswith("pymoo") else " " * 9
+        row = f"{label:<34}{batch:>6}{t['wall']:>10.2f}{t['cpu']:>9.2f}{units[name]:>12.2f}{units[name] / batch:>11.2f}"
+        print(row + f"{versus}{targets.get(name, ''):>10}")
+    print(
+        "'per state': DDPG steps per plan / batch; 'x torch': ms per plan over the torch backend's at the same batch;"
+    )
+    print("'pymoo minimize': one pymoo.optimize.minimize per state (the pymoo planner before it ran over arrays, in")
+    print("tests/test_pymoo_arrays.py), the same plans bit for bit")
     for name, ms in added_ms.items():
         units[name] = ms / ddpg_step_ms
     pairs = len(rlap.planned_pairs)
@@ -394,6 +424,20 @@ FUSED_RUNS = ("DDPG", "DDPG" + FUSED, "RLAP-MOP, torch", "RLAP-MOP, torch" + FUS
 E2E_TARGETS = {"RLAP-MOP, torch": "1.3", "RLAP-MOP, pymoo": "2.5", "RLAP-SOP, torch": "1.3", "RLAP-SOP, pymoo": "2.5"}
 
 
+#: RLAP-MOP with the pymoo planner end to end: at most this over its training time with the torch planner.
+PYMOO_OVER_TORCH_TARGET = 1.3
+
+
+def backend_ratios(e2e: dict[str, tuple[float, float]]) -> None:
+    """Each algorithm's training time with the pymoo planner over its time with the torch planner (the two runs of
+    :func:`end_to_end`, each over DDPG's), and their planned shares."""
+    print("RLAP with the pymoo planner over the same with the torch planner, training time (planned shares):")
+    for algorithm in ("RLAP-MOP", "RLAP-SOP"):
+        (pymoo, pymoo_share), (torch_ratio, torch_share) = e2e[f"{algorithm}, pymoo"], e2e[f"{algorithm}, torch"]
+        target = f", target at most {PYMOO_OVER_TORCH_TARGET}" if algorithm == "RLAP-MOP" else ""
+        print(f"  {algorithm}: {pymoo / torch_ratio:.2f}{target} ({pymoo_share:.1%} and {torch_share:.1%} planned)")
+
+
 #: The end-to-end runs advance in chunks of this many steps, round robin, so that the machine's load
 #: changes (it varies threefold from hour to hour here) fall on every run alike.
 E2E_CHUNK = 250
@@ -473,6 +517,8 @@ SHARE_WARM = 5
 #: The targets at the largest share: torch with warm_generations=5 at most this over DDPG's time, and pymoo with
 #: warm_generations=5 at most this share of its ratio with fresh searches.
 SHARE_TORCH_TARGET, SHARE_PYMOO_TARGET = 2.0, 0.5
+#: pymoo with fresh searches at most this over DDPG's time at the largest share.
+SHARE_PYMOO_FRESH_TARGET = 4.0
 SHARE_AT = 0.4
 
 
@@ -566,7 +612,11 @@ def share_table(steps: int, seed: int = 0) -> None:
     print(f"(measured at danger_fraction {top}: {torch_warm:.2f}x); pymoo, warm at most {SHARE_PYMOO_TARGET} of pymoo")
     print(
         f"fresh's ratio: {at['pymoo', 'warm'] / at['pymoo', 'fresh']:.2f} at {SHARE_AT:.0%} planned (measured at "
-        f"danger_fraction {top}: {pymoo_warm:.2f}x / {pymoo_fresh:.2f}x = {pymoo_warm / pymoo_fresh:.2f})"
+        f"danger_fraction {top}: {pymoo_warm:.2f}x / {pymoo_fresh:.2f}x = {pymoo_warm / pymoo_fresh:.2f}); pymoo, fresh"
+    )
+    print(
+        f"at most {SHARE_PYMOO_FRESH_TARGET}x DDPG at {SHARE_AT:.0%} planned: {at['pymoo', 'fresh']:.2f}x (measured at "
+        f"danger_fraction {top}: {pymoo_fresh:.2f}x)"
     )
 
 
@@ -629,6 +679,8 @@ def main() -> None:
         share_table(args.share_steps, args.seed)
         return
     e2e = None if args.skip_e2e else end_to_end(args.steps, args.seed)
+    if e2e is not None:
+        backend_ratios(e2e)
     units = plan_table(args.repeats)
     if e2e is not None:
         floor_table(e2e, units, args.steps)

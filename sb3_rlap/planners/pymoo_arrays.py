@@ -127,10 +127,13 @@ def _winners(
     """The tournaments' winners, as parents ``(B, n_matings, 2)``: ``a`` or ``b`` where one wins, else pymoo's
     ``compare(..., return_random_if_equal=True)`` draw, tournament after tournament, from the search's generator."""
     winners = np.where(a_wins, a, b)
-    for row, column in zip(*np.nonzero(~(a_wins | b_wins))):
-        # compare()'s random_state.choice([a, b]) draws integers(0, 2): the same draw, without building an array.
-        if random_states[row].integers(2) == 0:
-            winners[row, column] = a[row, column]
+    ties = ~(a_wins | b_wins)
+    for i, (count, rs) in enumerate(zip(ties.sum(axis=1), random_states)):
+        if count:
+            # compare()'s random_state.choice([a, b]) draws integers(0, 2), tie after tie: the same draws as
+            # integers(0, 2, size=count).
+            tied = ties[i]
+            winners[i, tied] = np.where(rs.integers(2, size=count) == 0, a[i, tied], b[i, tied])
     return winners.reshape(len(winners), -1, 2)
 
 
