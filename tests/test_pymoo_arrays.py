@@ -122,7 +122,8 @@ def task(request) -> tuple[RLAP_MOP, th.Tensor]:
     """RLAP-MOP with the package's settings for the task, 300 steps (100 of them trained; torch planner, to be
     quick), and 8 states it met, in its dangerous region first."""
     env_id, overrides = TASKS[request.param]
-    kwargs, extra = model_kwargs(load_hyperparams("rlap_mop", env_id), gym.make(env_id).action_space.shape[0])
+    action_dim = int(np.prod(gym.make(env_id).action_space.shape or ()))
+    kwargs, extra = model_kwargs(load_hyperparams("rlap_mop", env_id), action_dim)
     kwargs.update(overrides, planner_backend="torch", seed=0, device="cpu")
     env = make_vec_env(env_id, n_envs=1, seed=0, wrapper_class=extra.get("env_wrapper"))
     model = RLAP_MOP(extra["policy"], env, **kwargs)
@@ -133,18 +134,21 @@ def task(request) -> tuple[RLAP_MOP, th.Tensor]:
 
 
 def planner_of(model: RLAP_MOP, kind: str) -> Planner:
+    """The task's planner settings (the trained model's torch planner), on the pymoo planner of ``kind``."""
+    settings = model.planner
+    assert isinstance(settings, MultiObjectivePlanner)
     if kind == "mop":
         return MOP_PLANNERS["pymoo"](
-            action_dim=model.planner.action_dim,
+            action_dim=settings.action_dim,
             population_size=POP,
             n_generations=GENS,
-            planning_objectives=model.planner.planning_objectives,
-            primary_objective=model.planner.primary_objective,
-            n_candidates=model.planner.n_candidates,
-            selection=model.planner.selection,
-            objective_weights=model.planner.objective_weights,
+            planning_objectives=settings.planning_objectives,
+            primary_objective=settings.primary_objective,
+            n_candidates=settings.n_candidates,
+            selection=settings.selection,
+            objective_weights=settings.objective_weights,
         )
-    return SOP_PLANNERS["pymoo"](model.planner.action_dim, POP, GENS, model.planner.objective_weights)
+    return SOP_PLANNERS["pymoo"](settings.action_dim, POP, GENS, settings.objective_weights)
 
 
 @pytest.mark.parametrize("kind", ["mop", "sop"])

@@ -114,10 +114,10 @@ def _pairs(n_matings: int, n_pop: int, random_states: Sequence[np.random.Generat
     search's random permutations of its population, in pairs ``a`` against ``b``, each ``(B, 2 n_matings)``."""
     n_random = n_matings * 2 * 2
     n_perms = math.ceil(n_random / n_pop)
-    pairs = np.empty((len(random_states), n_random), dtype=np.int64)
-    for row, rs in zip(pairs, random_states):
+    competitors = np.empty((len(random_states), n_random), dtype=np.int64)
+    for row, rs in zip(competitors, random_states):
         row[:] = random_permutations(n_perms, n_pop, random_state=rs)[:n_random]
-    pairs = pairs.reshape(len(random_states), -1, 2)
+    pairs = competitors.reshape(len(random_states), -1, 2)
     return pairs[..., 0], pairs[..., 1]
 
 
@@ -163,14 +163,13 @@ def fitness_tournament(F: np.ndarray, n_matings: int, random_states: Sequence[np
 
 
 def _betaq(beta: np.ndarray, exponent: np.ndarray, root: np.ndarray, rand: np.ndarray) -> np.ndarray:
-    """``cross_sbx``'s ``calc_betaq`` (``exponent``: ``-(eta + 1)``, ``root``: ``1 / (eta + 1)``): the spread factor
-    of each crossed variable."""
+    """``cross_sbx``'s ``calc_betaq`` for both children at once (``beta`` ``(2, n)``; ``exponent``: ``-(eta + 1)``,
+    ``root``: ``1 / (eta + 1)``, ``rand`` ``(n,)``): the spread factor of each crossed variable, by pymoo's
+    expressions on the same values (``1 / alpha`` and ``rand * alpha`` taken once)."""
     alpha = 2.0 - np.power(beta, exponent)
-    mask, mask_not = (rand <= (1.0 / alpha)), (rand > (1.0 / alpha))
-    betaq = np.zeros(mask.shape)
-    betaq[mask] = np.power((rand * alpha), root)[mask]
-    betaq[mask_not] = np.power((1.0 / (2.0 - rand * alpha)), root)[mask_not]
-    return betaq
+    inverse, scaled = 1.0 / alpha, rand * alpha
+    below = np.where(rand > inverse, np.power((1.0 / (2.0 - scaled)), root), 0.0)  # 0 where neither holds (NaN)
+    return np.where(rand <= inverse, np.power(scaled, root), below)
 
 
 def crossover(operators: Operators, parents: np.ndarray, random_states: Sequence[np.random.Generator]) -> np.ndarray:
@@ -180,15 +179,15 @@ def crossover(operators: Operators, parents: np.ndarray, random_states: Sequence
     lower, upper = operators.lower, operators.upper
     batch, _, n_matings, n_var = parents.shape
     first, second = parents[:, 0], parents[:, 1]
-    mates = np.empty((batch, n_matings))
+    mating_draws = np.empty((batch, n_matings))
     prob_bin = np.full((batch, n_matings, 1), prob_bin_value)
     cross = np.ones((batch, n_matings, n_var))
     for i, rs in enumerate(random_states):
-        rs.random(out=mates[i])
-        if (mates[i] < operators.cross_prob).any():  # else Crossover.do runs no SBX, and draws nothing more
+        rs.random(out=mating_draws[i])
+        if (mating_draws[i] < operators.cross_prob).any():  # else Crossover.do runs no SBX, and draws nothing more
             prob_bin[i][rs.random((n_matings, 1)) > prob_exch] = 0.0
             rs.random(out=cross[i])
-    mates = mates < operators.cross_prob
+    mates = mating_draws < operators.cross_prob
     # A variable crosses with probability prob_var, unless its parents' values are too close.
     crossing = (cross < prob_var) & ~(np.abs(first - second) <= SBX_EPS)
     counts = crossing.reshape(batch, -1).sum(axis=1)
@@ -201,8 +200,10 @@ def crossover(operators: Operators, parents: np.ndarray, random_states: Sequence
     exponent, root = -(eta + 1.0), (1.0 / (eta + 1.0))
     rand = np.concatenate([u for u, _ in draws])
     delta = y2 - y1
-    c1 = 0.5 * ((y1 + y2) - _betaq(1.0 + (2.0 * (y1 - lower) / delta), exponent, root, rand) * delta)
-    c2 = 0.5 * ((y1 + y2) + _betaq(1.0 + (2.0 * (upper - y2) / delta), exponent, root, rand) * delta)
+    beta = np.stack((1.0 + (2.0 * (y1 - lower) / delta), 1.0 + (2.0 * (upper - y2) / delta)))
+    betaq = _betaq(beta, exponent, root, rand)
+    c1 = 0.5 * ((y1 + y2) - betaq[0] * delta)
+    c2 = 0.5 * ((y1 + y2) + betaq[1] * delta)
     child1, child2 = np.where(sm, c1, c2), np.where(sm, c2, c1)
     exchange = np.concatenate([v for _, v in draws]) < np.broadcast_to(prob_bin, crossing.shape)[crossing]
     swap = np.bitwise_xor(exchange, p1 > p2)
@@ -219,10 +220,10 @@ def mutate(operators: Operators, X: np.ndarray, random_states: Sequence[np.rando
     eta_value, prob_var = operators.pm
     lower, upper = operators.lower, operators.upper
     batch, n, _ = X.shape
-    mut, picked = np.empty(X.shape), np.empty((batch, n))
+    variable_draws, picked = np.empty(X.shape), np.empty((batch, n))
     for i, rs in enumerate(random_states):
-        rs.random(out=mut[i])  # mut_binomial
-    mut = mut < prob_var
+        rs.random(out=variable_draws[i])  # mut_binomial
+    mut = variable_draws < prob_var
     counts = mut.reshape(batch, -1).sum(axis=1)
     rand = np.concatenate([rs.random(count) for count, rs in zip(counts, random_states)])
     for i, rs in enumerate(random_states):
@@ -232,19 +233,16 @@ def mutate(operators: Operators, X: np.ndarray, random_states: Sequence[np.rando
     eta = np.full(len(values), eta_value)
     delta1 = (values - lower) / (upper - lower)
     delta2 = (upper - values) / (upper - lower)
-    mut_pow = 1.0 / (eta + 1.0)
-    mask = rand <= 0.5
-    mask_not = np.logical_not(mask)
-    deltaq = np.zeros(values.shape)
+    power = eta + 1.0
+    mut_pow = 1.0 / power
     with np.errstate(invalid="ignore"):
         xy = 1.0 - delta1
-        val = 2.0 * rand + (1.0 - 2.0 * rand) * (np.power(xy, (eta + 1.0)))
-        d = np.power(val, mut_pow) - 1.0
-        deltaq[mask] = d[mask]
+        val = 2.0 * rand + (1.0 - 2.0 * rand) * (np.power(xy, power))
+        d_below = np.power(val, mut_pow) - 1.0
         xy = 1.0 - delta2
-        val = 2.0 * (1.0 - rand) + 2.0 * (rand - 0.5) * (np.power(xy, (eta + 1.0)))
-        d = 1.0 - (np.power(val, mut_pow))
-        deltaq[mask_not] = d[mask_not]
+        val = 2.0 * (1.0 - rand) + 2.0 * (rand - 0.5) * (np.power(xy, power))
+        d_above = 1.0 - (np.power(val, mut_pow))
+    deltaq = np.where(rand <= 0.5, d_below, d_above)
     mutated = X.copy()
     mutated[mut] = values + deltaq * (upper - lower)
     np.clip(mutated, lower, upper, out=mutated)  # mut_pm's bounds, then set_to_bounds_if_outside

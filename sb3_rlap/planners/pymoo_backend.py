@@ -5,8 +5,10 @@ pymoo's check costs a large share of a plan) once per state, all the batch's sea
 (:mod:`sb3_rlap.planners.pymoo_arrays`): pymoo's operators and random draws without its per-generation
 ``Population`` objects. Each state's search draws from its own generator, seeded from the planner's ``rng`` as a
 ``pymoo.optimize.minimize(problem, algorithm, ("n_gen", n), seed=...)`` run per state would be, and its final
-population is that run's bit for bit (``tests/test_pymoo_arrays.py``). An :class:`ActionProblem` evaluates every
-state's population in one forward pass of the reward model per generation.
+population is that run's bit for bit (``tests/test_pymoo_arrays.py``). Each state's :class:`ActionProblem`
+evaluates its population, one forward pass of the reward model per state and generation as in a run per state (a
+batch's rows need not come out of a matrix product with the bits they have alone), and the selection rule picks
+each state's plan on its own for the same reason.
 """
 
 from __future__ import annotations
@@ -64,8 +66,7 @@ def _at_rows(
 
 
 def _evaluator(problems: list[ActionProblem]) -> pymoo_arrays.Evaluate:
-    """The searches' evaluation, ``(B, N, d)`` -> ``(B, N, k)``: one forward pass per state, as a run per state
-    evaluates (a batch's rows need not come out of a matrix product with the bits they have alone)."""
+    """The searches' evaluation, ``(B, N, d)`` -> ``(B, N, k)``, by each state's problem."""
 
     def evaluate(X: np.ndarray) -> np.ndarray:
         values = np.empty((*X.shape[:2], problems[0].n_obj))
@@ -122,15 +123,15 @@ class _ArraySearches:
     ) -> tuple[np.ndarray | None, list[np.random.Generator]]:
         """Each state's initial population (``None``: the algorithm's sampling draws it) and generator, drawn from
         ``rng`` state after state as one run per state draws them (a warm-started population, then the seed)."""
-        seeded = []
-        seeds = []
+        seeded, seeds = [], []
         for i in range(batch):
             if initial is None and warm_start is not None:
                 row = warm_start[i].cpu().numpy()
                 seeded.append(initial_population(row, self.population_size, self.action_dim, rng))
             seeds.append(_seed(rng))
-        random_states = [np.random.default_rng(seed) for seed in seeds]
-        return (initial if initial is not None else np.stack(seeded) if seeded else None), random_states
+        if seeded:
+            initial = np.stack(seeded)
+        return initial, [np.random.default_rng(seed) for seed in seeds]
 
     def _search(
         self,
@@ -225,7 +226,7 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
     ) -> PlanResult:
         population, rank = self._front(obs, model, rng, warm_start, initial, n_offspring)
         actions, sizes, spreads = [], [], []
-        # State by state, as for the evaluations: the critic's values of a batch's rows may differ in the last bit.
+        # State by state (see the module's docstring): the critic's values of a batch's rows may differ in the last bit.
         for i in range(len(obs)):
             with th.no_grad():
                 chosen, front_size, spread = self.choose(obs[i : i + 1], population[i : i + 1], rank[i : i + 1], model)
