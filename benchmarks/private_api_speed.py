@@ -4,7 +4,8 @@
   against ``nn.Module.train`` (SB3's ``set_training_mode`` and the reward model's);
 - a soft update with ``torch._foreach_mul_`` / ``_foreach_add_`` (the library's until its saving was measured
   here: 0.8 % of a DDPG step; it now calls SB3's ``polyak_update``), against ``polyak_update``;
-- the pymoo planner's override of ``Algorithm._set_optimum`` (no per-generation optimum), against pymoo's own.
+- the pymoo planner's initial populations drawn by the algorithm's sampling's ``Sampling._do`` (the array, no
+  ``Population`` built), against ``Sampling.do(...).get("X")``.
 
     python benchmarks/private_api_speed.py [--repeats 200]
 
@@ -23,7 +24,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 
 from sb3_rlap import RLAP_MOP, DDPGBaseline
-from sb3_rlap.planners import pymoo_backend
+from sb3_rlap.planners import pymoo_arrays, pymoo_backend
 
 
 def paired_medians(first, second, repeats: int) -> tuple[float, float]:
@@ -112,22 +113,28 @@ def main() -> None:
     obs = th.as_tensor([[0.27, 0.0, 0.1, 0.0]], dtype=th.float32)
     rng = np.random.default_rng(0)
     repeats = max(5, args.repeats // 20)
-    overrides = {cls: cls.__dict__["_set_optimum"] for cls in (pymoo_backend._NSGA2, pymoo_backend._GA)}
+    private = pymoo_arrays.sample
 
-    def with_optimum() -> None:
-        for cls in overrides:
-            delattr(cls, "_set_optimum")
+    def public_sample(
+        operators: pymoo_arrays.Operators, n_samples: int, random_states: list[np.random.Generator]
+    ) -> np.ndarray:
+        sampling, problem = operators.sampling, operators.problem
+        return np.stack([sampling.do(problem, n_samples, random_state=rs).get("X") for rs in random_states])
+
+    def with_population() -> None:
+        pymoo_arrays.sample = public_sample
         try:
             planner.plan(obs, model.planning_model, rng)
         finally:
-            for cls, method in overrides.items():
-                cls._set_optimum = method  # type: ignore[method-assign]
+            pymoo_arrays.sample = private
 
     with th.no_grad():
-        skipped, pymoos = paired_medians(lambda: planner.plan(obs, model.planning_model, rng), with_optimum, repeats)
+        arrays, populations = paired_medians(
+            lambda: planner.plan(obs, model.planning_model, rng), with_population, repeats
+        )
     print(
-        f"pymoo NSGA-II plan: no per-generation optimum {1e3 * skipped:.2f} ms, pymoo's {1e3 * pymoos:.2f} ms; "
-        f"saving {100 * (pymoos - skipped) / pymoos:.1f} % of a plan"
+        f"pymoo NSGA-II plan: initial population by Sampling._do {1e3 * arrays:.2f} ms, by Sampling.do "
+        f"{1e3 * populations:.2f} ms; saving {100 * (populations - arrays) / populations:.1f} % of a plan"
     )
 
 
