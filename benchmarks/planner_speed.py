@@ -413,7 +413,7 @@ def _make(name: str, seed: int, n_envs: int = 1, device: str = "cpu") -> Any:
         return DDPG("MlpPolicy", env, **settings)
     algorithm, backend = name.split(", ")
     cls = RLAP_MOP if algorithm == "RLAP-MOP" else RLAP_SOP
-    return cls("MlpPolicy", env, planner_backend=backend, **settings)
+    return cls("MlpPolicy", env, planner=backend, **settings)
 
 
 E2E_RUNS = ("DDPG", "RLAP-MOP, torch", "RLAP-MOP, pymoo", "RLAP-SOP, torch", "RLAP-SOP, pymoo")
@@ -538,8 +538,11 @@ def _make_share(name: str, seed: int) -> Any:
     if name == "DDPG":
         return DDPGBaseline(extra["policy"], env, **kwargs)
     backend, search, fraction = name.split(", ")
-    kwargs.update(danger_fraction=float(fraction), warm_generations=SHARE_WARM if search == "warm" else None)
-    return RLAP_MOP(extra["policy"], env, planner_backend=backend, **kwargs)
+    warm = SHARE_WARM if search == "warm" else None
+    kwargs.update(
+        danger_fraction=float(fraction), planner_kwargs={**kwargs["planner_kwargs"], "warm_generations": warm}
+    )
+    return RLAP_MOP(extra["policy"], env, planner=backend, **kwargs)
 
 
 def share_table(steps: int, seed: int = 0) -> None:

@@ -158,7 +158,7 @@ def test_the_estimate_reads_the_rewards_on_the_critics_scale_under_vec_normalize
 class FixedPlanner(MultiObjectivePlanner):
     """Plans the same action, +1 on every dimension, for every state."""
 
-    def plan(self, obs, model, rng, warm_actions=None) -> PlanResult:  # type: ignore[override]
+    def plan(self, obs, model, rng) -> PlanResult:  # type: ignore[override]
         return PlanResult(np.ones((len(obs), self.action_dim), dtype=np.float32), np.ones(len(obs), dtype=int))
 
 

@@ -30,7 +30,7 @@ class FixedPlanner(MultiObjectivePlanner):
 
     outputs: np.ndarray = np.full((1, 1), 5.0, dtype=np.float32)
 
-    def plan(self, obs, model, rng, warm_start=None) -> PlanResult:
+    def plan(self, obs, model, rng) -> PlanResult:
         rows = np.resize(self.outputs, (len(obs), self.action_dim))
         return PlanResult(rows.astype(np.float32), np.ones(len(obs), dtype=np.int64))
 

@@ -137,9 +137,7 @@ def test_user_pages_carry_no_study_record(page: pathlib.Path) -> None:
 def test_user_pages_name_no_removed_argument(page: pathlib.Path) -> None:
     text = page.read_text()
     removed = offending_lines(text, re.compile(r"\b(?:" + "|".join(REMOVED_ARGUMENTS) + r")\b"))
-    flat = offending_lines(
-        without_planner_kwargs(text), re.compile(r"\b(?:" + "|".join(PLANNER_KEYS) + r")\s*=(?!=)")
-    )
+    flat = offending_lines(without_planner_kwargs(text), re.compile(r"\b(?:" + "|".join(PLANNER_KEYS) + r")\s*=(?!=)"))
     assert not removed, f"{page_id(page)} names arguments the library no longer takes: {removed}"
     assert not flat, f"{page_id(page)} passes planner settings outside planner_kwargs: {flat}"
 
@@ -185,7 +183,8 @@ PRELUDE = textwrap.dedent(
     def _tiny_planner(init):
         @functools.wraps(init)
         def __init__(self, *args, **kwargs):
-            kwargs["planner_kwargs"] = {**(kwargs.get("planner_kwargs") or {}), "population_size": 8, "n_generations": 2}
+            small = {"population_size": 8, "n_generations": 2}
+            kwargs["planner_kwargs"] = {**(kwargs.get("planner_kwargs") or {}), **small}
             init(self, *args, **kwargs)
         return __init__
 

@@ -199,7 +199,7 @@ def test_a_planner_class_or_factory_replaces_the_built_in_planners() -> None:
     class Centre:
         """Plans the centre of the action box for every state."""
 
-        def plan(self, obs, model, rng, warm_start=None):
+        def plan(self, obs, model, rng):
             return PlanResult(np.zeros((len(obs), self.action_dim), dtype=np.float32), np.ones(len(obs), dtype=int))
 
     class CentreMOP(Centre, MultiObjectivePlanner):

@@ -23,7 +23,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from sb3_rlap import RLAP_MOP
 from sb3_rlap.experiments.hyperparams import load_hyperparams, model_kwargs
 from sb3_rlap.planners import MOP_PLANNERS, SOP_PLANNERS, PlanningModel, PlanResult
-from sb3_rlap.planners.base import MultiObjectivePlanner, Planner, SingleObjectivePlanner, initial_population
+from sb3_rlap.planners.base import MultiObjectivePlanner, Planner, SingleObjectivePlanner
 from sb3_rlap.planners.pymoo_arrays import Operators, best, crossover, crowding_distances, ga, mutate, nsga2, sample
 
 th.set_num_threads(1)
@@ -51,7 +51,6 @@ def minimize_plan(
     obs: th.Tensor,
     model: PlanningModel,
     rng: np.random.Generator,
-    warm_start: th.Tensor | None = None,
     initial: th.Tensor | None = None,
     n_offspring: int = 0,
 ) -> PlanResult:
@@ -75,9 +74,6 @@ def minimize_plan(
         problem = OneState(state[None], values, planner.action_dim, n_obj)
         if initial is not None:
             settings, n_gen = {"sampling": initial[i].double().numpy()}, n_offspring + 1
-        elif warm_start is not None:
-            sampling = initial_population(warm_start[i].numpy(), planner.population_size, planner.action_dim, rng)
-            settings, n_gen = {"sampling": sampling}, planner.n_generations
         else:
             settings, n_gen = {}, planner.n_generations  # pymoo's own sampling
         algorithm = algorithm_class(pop_size=planner.population_size, eliminate_duplicates=False, **settings)
@@ -124,7 +120,7 @@ def task(request) -> tuple[RLAP_MOP, th.Tensor]:
     env_id, overrides = TASKS[request.param]
     action_dim = int(np.prod(gym.make(env_id).action_space.shape or ()))
     kwargs, extra = model_kwargs(load_hyperparams("rlap_mop", env_id), action_dim)
-    kwargs.update(overrides, planner_backend="torch", seed=0, device="cpu")
+    kwargs.update(overrides, planner="torch", seed=0, device="cpu")
     env = make_vec_env(env_id, n_envs=1, seed=0, wrapper_class=extra.get("env_wrapper"))
     model = RLAP_MOP(extra["policy"], env, **kwargs)
     model.learn(300)
@@ -158,16 +154,6 @@ def test_fresh_plans_are_minimizes(task, kind, batch):
     planner, obs = planner_of(model, kind), states[:batch]
     ours = planner.plan(obs, model.planning_model, np.random.default_rng(11))
     assert_same_plan(ours, minimize_plan(planner, obs, model.planning_model, np.random.default_rng(11)))
-
-
-@pytest.mark.parametrize("kind", ["mop", "sop"])
-def test_warm_started_plans_are_minimizes(task, kind):
-    model, states = task
-    planner, states = planner_of(model, kind), states[:3]
-    with th.no_grad():
-        warm = model.actor(states)
-    ours = planner.plan(states, model.planning_model, np.random.default_rng(3), warm)
-    assert_same_plan(ours, minimize_plan(planner, states, model.planning_model, np.random.default_rng(3), warm))
 
 
 @pytest.mark.parametrize("kind", ["mop", "sop"])

@@ -82,14 +82,6 @@ def test_same_rng_seed_same_plan():
     np.testing.assert_array_equal(a, b)
 
 
-def test_warm_start_seeds_the_initial_population():
-    # One generation from a population seeded at the primary optimum keeps it on the front.
-    planner = mop("primary", n_generations=1)
-    warm = th.full((1, 1), A)
-    result = planner.plan(th.zeros(1, 3), MODEL, np.random.default_rng(0), warm_start=warm)
-    assert abs(result.actions[0, 0] - A) < 1e-6
-
-
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [

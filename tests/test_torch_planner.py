@@ -25,7 +25,6 @@ from scipy.stats import ks_2samp
 
 from sb3_rlap.envs.cartpole import MOCartPoleEnv, random_transitions
 from sb3_rlap.planners import MOP_PLANNERS, PLANNER_NAMES, SOP_PLANNERS, PlanningModel
-from sb3_rlap.planners.base import WARM_START_FRACTION, WARM_START_NOISE
 from sb3_rlap.planners.selection import SELECTION_RULES
 from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner, _rank_and_crowding
 
@@ -302,25 +301,6 @@ def test_the_ga_finds_the_weighted_optimum(action_dim):
     assert result.actions.shape == (len(STATES), action_dim)
     np.testing.assert_allclose(result.actions, np.repeat(optimum[:, None], action_dim, axis=1), atol=0.02)
     np.testing.assert_array_equal(result.pareto_sizes, 1)
-
-
-@pytest.mark.parametrize("planner_class", ["mop", "sop"])
-def test_warm_start_puts_the_action_in_the_initial_population(planner_class):
-    dim = 2
-    planner = (
-        mop(action_dim=dim, n_generations=1) if planner_class == "mop" else TorchGAPlanner(dim, POP, 1, np.ones(2))
-    )
-    warm = th.tensor([[0.123, -0.5], [0.9, 1.0], [-1.0, 0.0]])
-    population, _ = planner.search(th.zeros(3, 4), model_of(zdt2), np.random.default_rng(0), warm_start=warm)
-    n_seeded = int(POP * WARM_START_FRACTION)
-    for i in range(3):
-        assert (population[i] == warm[i]).all(dim=1).any()  # the action itself
-        near = ((population[i] - warm[i]).abs() <= 5 * WARM_START_NOISE).all(dim=1).sum().item()
-        assert near >= n_seeded  # and its perturbations
-    assert population.abs().max() <= 1.0
-    # No warm start: uniform (few individuals that close to an arbitrary point).
-    uniform, _ = planner.search(th.zeros(3, 4), model_of(zdt2), np.random.default_rng(0))
-    assert ((uniform[0] - warm[0]).abs() <= 5 * WARM_START_NOISE).all(dim=1).sum().item() < n_seeded
 
 
 # -------------------------------------------------------------------------------------- options and shapes

@@ -118,7 +118,7 @@ def test_resume_rejects_a_population_of_the_wrong_shape_and_negative_generations
 
 def test_a_planner_without_resume_is_not_resumable():
     class Centre(MultiObjectivePlanner):
-        def plan(self, obs, model, rng, warm_start=None):
+        def plan(self, obs, model, rng):
             return PlanResult(np.zeros((len(obs), 1), dtype=np.float32), np.ones(len(obs), dtype=int))
 
     centre = Centre(1, POP, GENS, [0, 1], 0, 3, "q_then_primary", np.ones(2))

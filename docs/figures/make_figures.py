@@ -25,9 +25,9 @@ from collections import defaultdict
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import FancyArrowPatch, FancyBboxPatch  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCHMARKS = os.path.join(HERE, "..", "..", "benchmarks")
@@ -64,7 +64,7 @@ def curve(folder: str, algo: str, metric: str) -> tuple[np.ndarray, np.ndarray, 
 
 def panel(ax, title: str, metric: str, lines: list[tuple[str, str, str]], ylabel: str) -> None:
     for label, folder, algo in lines:
-        steps, median, low, high, n = curve(folder, algo, metric)
+        steps, median, low, high, _ = curve(folder, algo, metric)
         style = STYLE[label]
         ax.plot(steps, median, label=label, linewidth=2.2, **style)
         ax.fill_between(steps, low, high, color=style["color"], alpha=0.13, linewidth=0)
@@ -138,8 +138,9 @@ def paper_comparison() -> None:
         )
     handles = [plt.Line2D([], [], linewidth=2.5, **STYLE[name]) for name in ("DDPG", "RLAP-SOP", "RLAP-MOP")]
     fig.legend(handles, ["DDPG", "RLAP-SOP", "RLAP-MOP"], loc="upper center", ncol=3, fontsize=14, frameon=False)
-    fig.suptitle("median and inter-quartile range over seeds (30 on the cart-pole, 20 on palpation)", y=0.935,
-                 fontsize=12)
+    fig.suptitle(
+        "median and inter-quartile range over seeds (30 on the cart-pole, 20 on palpation)", y=0.935, fontsize=12
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(os.path.join(HERE, "paper_comparison.png"), dpi=90)
     plt.close(fig)
@@ -163,8 +164,15 @@ def box(ax, x: float, y: float, text: str, width: float, height: float, color: s
 def arrow(ax, start: tuple[float, float], end: tuple[float, float], label: str = "", dx: float = 0.15) -> None:
     ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=18, linewidth=1.5, color="#4a5a75"))
     if label:
-        ax.text((start[0] + end[0]) / 2 + dx, (start[1] + end[1]) / 2, label, ha="left" if dx > 0 else "right",
-                va="center", fontsize=13, style="italic")
+        ax.text(
+            (start[0] + end[0]) / 2 + dx,
+            (start[1] + end[1]) / 2,
+            label,
+            ha="left" if dx > 0 else "right",
+            va="center",
+            fontsize=13,
+            style="italic",
+        )
 
 
 def canvas(width: float, height: float, title: str):
@@ -180,18 +188,51 @@ def algorithm_step() -> None:
     """One environment step, for each env: the decision module."""
     fig, ax = canvas(8.6, 10.4, "One environment step (for each env)")
     box(ax, 4.3, 9.75, "observation s (raw: before VecNormalize)", 5.6, 0.6)
-    box(ax, 4.3, 8.65, "in danger? some bounded |s_i − c_i| or feature\n> danger_fraction × its half-width", 6.6, 0.95,
-        "#fdf1e4")
+    box(
+        ax,
+        4.3,
+        8.65,
+        "in danger? some bounded |s_i − c_i| or feature\n> danger_fraction × its half-width",
+        6.6,
+        0.95,
+        "#fdf1e4",
+    )
     box(ax, 1.25, 6.6, "no:\nthe policy's\naction µ(s)\n+ the base's\nexploration", 2.1, 2.0)
-    box(ax, 5.45, 6.9, "yes: NSGA-II over a in [−1, 1]^d\nmaximises every planning\nobjective R_i(s, a) of the\nreward model",
-        5.3, 1.4)
-    box(ax, 5.45, 5.3, "keep the n (5) members of the\nfinal population with the\nhighest Q(s, a), non-dominated first",
-        5.3, 1.2)
+    box(
+        ax,
+        5.45,
+        6.9,
+        "yes: NSGA-II over a in [−1, 1]^d\nmaximises every planning\nobjective R_i(s, a) of the\nreward model",
+        5.3,
+        1.4,
+    )
+    box(
+        ax,
+        5.45,
+        5.3,
+        "keep the n (5) members of the\nfinal population with the\nhighest Q(s, a), non-dominated first",
+        5.3,
+        1.2,
+    )
     box(ax, 5.45, 3.95, "plan = the one of those with the\nhighest predicted primary objective", 5.3, 0.95)
-    box(ax, 5.45, 2.6, "guarded, or auto while the critic is\ntrusted: keep the plan only where\nQ(s, plan) > Q(s, µ(s))",
-        5.3, 1.2, "#f1ecf8")
-    box(ax, 4.3, 0.6, "execute; store (s, a, reward vector, s′);\na kept plan also joins the planned pairs", 7.6, 0.85,
-        "#eaf6ea")
+    box(
+        ax,
+        5.45,
+        2.6,
+        "guarded, or auto while the critic is\ntrusted: keep the plan only where\nQ(s, plan) > Q(s, µ(s))",
+        5.3,
+        1.2,
+        "#f1ecf8",
+    )
+    box(
+        ax,
+        4.3,
+        0.6,
+        "execute; store (s, a, reward vector, s′);\na kept plan also joins the planned pairs",
+        7.6,
+        0.85,
+        "#eaf6ea",
+    )
     arrow(ax, (4.3, 9.45), (4.3, 9.13))
     arrow(ax, (2.4, 8.17), (1.5, 7.62), "no", dx=-0.12)
     arrow(ax, (5.45, 8.17), (5.45, 7.62), "yes")
@@ -200,8 +241,16 @@ def algorithm_step() -> None:
     arrow(ax, (5.45, 3.47), (5.45, 3.22))
     arrow(ax, (5.45, 2.0), (5.45, 1.04), "rejected: µ(s) + exploration")
     arrow(ax, (0.5, 5.6), (0.5, 1.04))
-    ax.text(1.55, 3.4, "RLAP-SOP:\none GA on\nΣ w_i R_i(s, a);\nits best a\nis the plan", ha="center", va="center",
-            fontsize=12, style="italic", color="#444444")
+    ax.text(
+        1.55,
+        3.4,
+        "RLAP-SOP:\none GA on\nΣ w_i R_i(s, a);\nits best a\nis the plan",
+        ha="center",
+        va="center",
+        fontsize=12,
+        style="italic",
+        color="#444444",
+    )
     fig.tight_layout()
     fig.savefig(os.path.join(HERE, "algorithm_step.png"), dpi=100)
     plt.close(fig)
@@ -211,15 +260,43 @@ def algorithm_train() -> None:
     """One gradient step of train(), and the λ schedule."""
     fig, ax = canvas(8.6, 7.6, "One gradient step of train()")
     box(ax, 4.3, 6.95, "a uniform minibatch from the replay buffer", 6.4, 0.6)
-    box(ax, 4.3, 5.85, "critic: the base's TD update (DDPG, TD3 or SAC)\non the scalar reward, the sum of the objectives",
-        7.6, 0.95)
-    box(ax, 4.3, 4.6, "reward model R(s, a), one output per objective:\nMSE to each objective's transformed reward\n(log r or standardised)",
-        7.6, 1.2)
-    box(ax, 4.3, 3.05, "actor: − mean Q(s, µ(s)) + λ · MSD, where\nMSD = mean ‖µ(s′) − a′‖² over the H (64) newest\nplanned pairs (s′, a′); guarded or auto while\ntrusted: only pairs the critic still prefers",
-        7.6, 1.55, "#fdf1e4")
+    box(
+        ax,
+        4.3,
+        5.85,
+        "critic: the base's TD update (DDPG, TD3 or SAC)\non the scalar reward, the sum of the objectives",
+        7.6,
+        0.95,
+    )
+    box(
+        ax,
+        4.3,
+        4.6,
+        "reward model R(s, a), one output per objective:\nMSE to each objective's transformed reward\n"
+        "(log r or standardised)",
+        7.6,
+        1.2,
+    )
+    box(
+        ax,
+        4.3,
+        3.05,
+        "actor: − mean Q(s, µ(s)) + λ · MSD, where\nMSD = mean ‖µ(s′) − a′‖² over the H (64) newest\n"
+        "planned pairs (s′, a′); guarded or auto while\ntrusted: only pairs the critic still prefers",
+        7.6,
+        1.55,
+        "#fdf1e4",
+    )
     box(ax, 4.3, 1.75, "target networks: Polyak averaging, as the base", 6.4, 0.6)
-    box(ax, 4.3, 0.55, "after every finished episode:  λ ← λ · (1 + msd_coef_growth),  λ₀ = msd_coef", 8.2, 0.6,
-        "#f1ecf8")
+    box(
+        ax,
+        4.3,
+        0.55,
+        "after every finished episode:  λ ← λ · (1 + msd_coef_growth),  λ₀ = msd_coef",
+        8.2,
+        0.6,
+        "#f1ecf8",
+    )
     arrow(ax, (4.3, 6.65), (4.3, 6.33))
     arrow(ax, (4.3, 5.37), (4.3, 5.2))
     arrow(ax, (4.3, 4.0), (4.3, 3.83))

@@ -88,14 +88,11 @@ class Planner(ABC):
         self.n_generations = n_generations
 
     @abstractmethod
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        """Plan actions for ``obs`` of shape ``(B, obs_dim)`` (already preprocessed for the networks).
+    def plan(self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator) -> PlanResult:
+        """Plan actions for ``obs`` of shape ``(B, obs_dim)`` (already preprocessed for the networks), from a
+        uniform initial population in ``[-1, 1]^d``, as in the paper.
 
         :param rng: source of the search's seeds, so a seeded run is reproducible
-        :param warm_start: optional actions ``(B, d)`` (e.g. the policy's) that seed part of the
-            initial population, see :func:`initial_population`; ``None``: uniform, as in the paper
         """
 
     def resume(
@@ -112,25 +109,6 @@ class Planner(ABC):
         :param n_generations: generations of offspring after the populations' evaluation
         """
         raise NotImplementedError(f"{type(self).__name__} cannot resume a search (it has no resume())")
-
-
-#: Share of the initial population seeded around a warm-start action, and the noise around it.
-WARM_START_FRACTION = 0.5
-WARM_START_NOISE = 0.1
-
-
-def initial_population(
-    warm_start: np.ndarray | None, population_size: int, action_dim: int, rng: np.random.Generator
-) -> np.ndarray:
-    """Uniform initial population in ``[-1, 1]^d``; with ``warm_start`` (shape ``(d,)``), the first
-    ``WARM_START_FRACTION`` of it is the action itself and Gaussian perturbations of it."""
-    population = rng.uniform(-1.0, 1.0, size=(population_size, action_dim))
-    if warm_start is not None:
-        n_seeded = int(population_size * WARM_START_FRACTION)
-        noise = rng.normal(0.0, WARM_START_NOISE, size=(n_seeded, action_dim))
-        noise[0] = 0.0
-        population[:n_seeded] = np.clip(warm_start + noise, -1.0, 1.0)
-    return population
 
 
 class MultiObjectivePlanner(Planner):

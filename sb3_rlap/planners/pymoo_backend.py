@@ -29,7 +29,6 @@ from sb3_rlap.planners.base import (
     PlanningModel,
     PlanResult,
     SingleObjectivePlanner,
-    initial_population,
 )
 from sb3_rlap.planners.pymoo_arrays import Front, Operators
 
@@ -107,31 +106,14 @@ class _ArraySearches:
     action_dim: int
     n_generations: int
 
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        return self._plan(obs, model, rng, warm_start)
+    def plan(self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator) -> PlanResult:
+        return self._plan(obs, model, rng)
 
     def resume(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
     ) -> PlanResult:
         initial = _resumed(population, len(obs), self.population_size, self.action_dim)
-        return self._plan(obs, model, rng, None, initial, _checked(n_generations))
-
-    def _start(
-        self, batch: int, rng: np.random.Generator, warm_start: th.Tensor | None, initial: np.ndarray | None
-    ) -> tuple[np.ndarray | None, list[np.random.Generator]]:
-        """Each state's initial population (``None``: the algorithm's sampling draws it) and generator, drawn from
-        ``rng`` state after state as one run per state draws them (a warm-started population, then the seed)."""
-        seeded, seeds = [], []
-        for i in range(batch):
-            if initial is None and warm_start is not None:
-                row = warm_start[i].cpu().numpy()
-                seeded.append(initial_population(row, self.population_size, self.action_dim, rng))
-            seeds.append(_seed(rng))
-        if seeded:
-            initial = np.stack(seeded)
-        return initial, [np.random.default_rng(seed) for seed in seeds]
+        return self._plan(obs, model, rng, initial, _checked(n_generations))
 
     def _search(
         self,
@@ -141,7 +123,6 @@ class _ArraySearches:
         n_obj: int,
         algorithm: NSGA2 | GA,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: np.ndarray | None,
         n_offspring: int,
     ) -> Front:
@@ -155,7 +136,9 @@ class _ArraySearches:
             objectives = functools.partial(_at_rows, predict, values)
             problems.append(ActionProblem(state[None], objectives, self.action_dim, n_obj))
         operators = Operators.of(algorithm, problems[0])
-        start, random_states = self._start(len(obs), rng, warm_start, initial)
+        # Each state's generator, seeded from rng state after state as one run per state seeds it.
+        random_states = [np.random.default_rng(_seed(rng)) for _ in range(len(obs))]
+        start = initial
         if start is None:
             start = pymoo_arrays.sample(operators, self.population_size, random_states)
         # pymoo counts the evaluated initial population as the first generation.
@@ -168,7 +151,6 @@ class _ArraySearches:
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: np.ndarray | None = None,
         n_offspring: int = 0,
     ) -> PlanResult:
@@ -183,7 +165,6 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: np.ndarray | None,
         n_offspring: int,
     ) -> tuple[th.Tensor, th.Tensor]:
@@ -196,7 +177,7 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
 
         algorithm = NSGA2(pop_size=self.population_size, eliminate_duplicates=False, output=None)
         n_obj = len(self.planning_objectives)
-        front = self._search(obs, model, planning_values, n_obj, algorithm, rng, warm_start, initial, n_offspring)
+        front = self._search(obs, model, planning_values, n_obj, algorithm, rng, initial, n_offspring)
         population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
         assert front.rank is not None
         return population, th.as_tensor(front.rank, device=obs.device)
@@ -206,25 +187,23 @@ class PymooNSGA2Planner(_ArraySearches, MultiObjectivePlanner):
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None = None,
         initial: th.Tensor | None = None,
         n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
         """Final populations ``(B, P, d)`` and their ranks ``(B, P)``, one NSGA-II run per state
         (as :meth:`plan` runs them, without the final selection; with ``initial`` as :meth:`resume` does)."""
         start = None if initial is None else _resumed(initial, len(obs), self.population_size, self.action_dim)
-        return self._front(obs, model, rng, warm_start, start, _checked(n_offspring))
+        return self._front(obs, model, rng, start, _checked(n_offspring))
 
     def _plan(
         self,
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: np.ndarray | None = None,
         n_offspring: int = 0,
     ) -> PlanResult:
-        population, rank = self._front(obs, model, rng, warm_start, initial, n_offspring)
+        population, rank = self._front(obs, model, rng, initial, n_offspring)
         actions, sizes, spreads = [], [], []
         # State by state (see the module's docstring): the critic's values of a batch's rows may differ in the last bit.
         for i in range(len(obs)):
@@ -244,7 +223,6 @@ class PymooGAPlanner(_ArraySearches, SingleObjectivePlanner):
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: np.ndarray | None = None,
         n_offspring: int = 0,
     ) -> PlanResult:
@@ -254,7 +232,7 @@ class PymooGAPlanner(_ArraySearches, SingleObjectivePlanner):
             return self.weighted_sum(outputs, model)
 
         algorithm = GA(pop_size=self.population_size, eliminate_duplicates=False, output=None)
-        front = self._search(obs, model, weighted_sum, 1, algorithm, rng, warm_start, initial, n_offspring)
+        front = self._search(obs, model, weighted_sum, 1, algorithm, rng, initial, n_offspring)
         # The GA's survivors, its best P (after a generation of offspring; else the resumed population).
         population = th.as_tensor(front.X, dtype=th.float32, device=obs.device)
         actions = pymoo_arrays.best(front).astype(np.float32)

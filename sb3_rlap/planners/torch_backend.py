@@ -52,8 +52,6 @@ import numpy as np
 import torch as th
 
 from sb3_rlap.planners.base import (
-    WARM_START_FRACTION,
-    WARM_START_NOISE,
     MultiObjectivePlanner,
     PlanningModel,
     PlanResult,
@@ -116,15 +114,14 @@ class _TorchEvolution:
         self,
         obs: th.Tensor,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None,
         initial: th.Tensor | None = None,
         n_offspring: int = 0,
     ) -> tuple[th.Tensor, list[_Generation]]:
         """The initial population ``(B, P, d)`` and every generation's random inputs, from one
         stream per state (seeds drawn in state order, so a batch plans as its states one by one).
 
-        :param initial: populations ``(B, P, d)`` to resume from instead of drawing one (``warm_start``
-            is then ignored), followed by ``n_offspring`` generations; ``None``: a fresh search of
+        :param initial: populations ``(B, P, d)`` to resume from instead of drawing one, followed by ``n_offspring``
+            generations; ``None``: a fresh search of
             ``n_generations``, its initial population counted as the first
         """
         batch, pop, dim = obs.shape[0], self.population_size, self.action_dim
@@ -133,32 +130,19 @@ class _TorchEvolution:
         # Per generation: tournaments, SBX (u, v per variable, w per mating), PM (v per variable, w).
         sizes = [2 * matings, matings * dim, matings * dim, matings, pop * dim, pop]
         per_gen = sum(sizes)
-        if initial is not None:
-            if initial.shape != (batch, pop, dim):
-                raise ValueError(
-                    f"populations to resume must have shape {(batch, pop, dim)}, got {tuple(initial.shape)}"
-                )
-            warm_start = None
+        if initial is not None and initial.shape != (batch, pop, dim):
+            raise ValueError(f"populations to resume must have shape {(batch, pop, dim)}, got {tuple(initial.shape)}")
         n_drawn = pop * dim if initial is None else 0  # uniforms of the initial population
-        n_seeded = int(pop * WARM_START_FRACTION) if warm_start is not None else 0
         uniform = th.empty(batch, n_drawn + n_gen * per_gen, device=device, dtype=dtype)
-        normal = th.empty(batch, n_seeded, dim, device=device, dtype=dtype)
         seeds = rng.integers(0, 2**63 - 1, size=batch, dtype=np.int64)
         for row, (generator, seed) in enumerate(zip(self._generators(device, batch), seeds)):
             generator.manual_seed(int(seed))
             uniform[row].uniform_(generator=generator)
-            if n_seeded:
-                normal[row].normal_(generator=generator)
 
         if initial is None:
             population = uniform[:, : pop * dim].reshape(batch, pop, dim) * 2.0 - 1.0
         else:
             population = initial.to(device=device, dtype=dtype)
-        if warm_start is not None:
-            # Like base.initial_population: the action itself, then Gaussian perturbations of it.
-            normal[:, 0] = 0.0
-            seeded = warm_start.to(device=device, dtype=dtype).unsqueeze(1) + WARM_START_NOISE * normal
-            population[:, :n_seeded] = seeded.clamp(-1.0, 1.0)
         if n_gen == 0:
             return population, []
 
@@ -390,7 +374,6 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None = None,
         initial: th.Tensor | None = None,
         n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
@@ -402,7 +385,7 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
             non-domination ranks ``(B, P)`` (long) on the planning objectives
         """
         with th.inference_mode():
-            population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
+            population, gens = self._draw(obs, rng, initial, n_offspring)
             batch, pop, dim = population.shape
             predict = model.at_states(obs.repeat_interleave(pop, dim=0))
             objectives = self.planning_objectives
@@ -444,15 +427,13 @@ class TorchNSGA2Planner(_TorchEvolution, MultiObjectivePlanner):
         # Normal tensors (not inference tensors), so that callers may use them with autograd on.
         return population.clone(), rank.clone()
 
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        return self._result(obs, model, *self.search(obs, model, rng, warm_start))
+    def plan(self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator) -> PlanResult:
+        return self._result(obs, model, *self.search(obs, model, rng))
 
     def resume(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
     ) -> PlanResult:
-        return self._result(obs, model, *self.search(obs, model, rng, None, population, _offspring(n_generations)))
+        return self._result(obs, model, *self.search(obs, model, rng, population, _offspring(n_generations)))
 
     def _result(self, obs: th.Tensor, model: PlanningModel, population: th.Tensor, rank: th.Tensor) -> PlanResult:
         with th.no_grad():
@@ -471,7 +452,6 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
         obs: th.Tensor,
         model: PlanningModel,
         rng: np.random.Generator,
-        warm_start: th.Tensor | None = None,
         initial: th.Tensor | None = None,
         n_offspring: int = 0,
     ) -> tuple[th.Tensor, th.Tensor]:
@@ -482,7 +462,7 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
         :return: the final populations ``(B, P, d)``, best first, and their fitness ``(B, P)``
         """
         with th.inference_mode():
-            population, gens = self._draw(obs, rng, warm_start, initial, n_offspring)
+            population, gens = self._draw(obs, rng, initial, n_offspring)
             batch, pop, dim = population.shape
             predict = model.at_states(obs.repeat_interleave(pop, dim=0))
             half, one, two = (obs.new_tensor(c, dtype=th.float32) for c in (0.5, 1.0, 2.0))
@@ -499,15 +479,13 @@ class TorchGAPlanner(_TorchEvolution, SingleObjectivePlanner):
                 population = th.gather(merged, 1, index.unsqueeze(-1).expand(batch, pop, dim))
         return population.clone(), fitness.clone()
 
-    def plan(
-        self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, warm_start: th.Tensor | None = None
-    ) -> PlanResult:
-        return self._result(self.search(obs, model, rng, warm_start)[0])
+    def plan(self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator) -> PlanResult:
+        return self._result(self.search(obs, model, rng)[0])
 
     def resume(
         self, obs: th.Tensor, model: PlanningModel, rng: np.random.Generator, population: th.Tensor, n_generations: int
     ) -> PlanResult:
-        return self._result(self.search(obs, model, rng, None, population, _offspring(n_generations))[0])
+        return self._result(self.search(obs, model, rng, population, _offspring(n_generations))[0])
 
     @staticmethod
     def _result(population: th.Tensor) -> PlanResult:
