@@ -140,7 +140,7 @@ def test_crossover_and_mutation_follow_pymoos_distribution(parents):
     parents = np.asarray(parents, dtype=np.float64)
     dim, n = parents.shape[1], 20000
     planner = TorchGAPlanner(dim, n, 2, np.ones(1))
-    _, (gen,) = planner._draw(th.zeros(1, 1), np.random.default_rng(0), None)
+    _, (gen,) = planner._draw(th.zeros(1, 1), np.random.default_rng(0))
     population = th.zeros(1, n, dim)
     population[0, :2] = th.as_tensor(parents, dtype=th.float32)
     index = th.zeros(1, n, dim, dtype=th.long)
@@ -239,7 +239,7 @@ def test_a_batch_draws_each_states_stream_as_planned_alone(planner_class):
     assert th.equal(batched, alone)
 
     planner = mop()
-    batch_init, batch_gens = planner._draw(STATES, np.random.default_rng(3), None)
+    batch_init, batch_gens = planner._draw(STATES, np.random.default_rng(3))
     rng = np.random.default_rng(3)
     for i in range(len(STATES)):
         init, gens = planner._draw(STATES[i : i + 1], rng, None)
