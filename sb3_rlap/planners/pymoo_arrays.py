@@ -162,6 +162,11 @@ def fitness_tournament(F: np.ndarray, n_matings: int, random_states: Sequence[np
     return _winners(a, b, f_a < f_b, f_a > f_b, random_states)
 
 
+def _clip(values: np.ndarray, lower: float, upper: float) -> None:
+    """Values below ``lower`` set to it, above ``upper`` to it, in place (NaN kept): pymoo's bound repairs."""
+    np.minimum(np.maximum(values, lower, out=values), upper, out=values)
+
+
 def _betaq(beta: np.ndarray, exponent: np.ndarray, root: np.ndarray, rand: np.ndarray) -> np.ndarray:
     """``cross_sbx``'s ``calc_betaq`` for both children at once (``beta`` ``(2, n)``; ``exponent``: ``-(eta + 1)``,
     ``root``: ``1 / (eta + 1)``, ``rand`` ``(n,)``): the spread factor of each crossed variable, by pymoo's
@@ -200,17 +205,18 @@ def crossover(operators: Operators, parents: np.ndarray, random_states: Sequence
     exponent, root = -(eta + 1.0), (1.0 / (eta + 1.0))
     rand = np.concatenate([u for u, _ in draws])
     delta = y2 - y1
-    beta = np.stack((1.0 + (2.0 * (y1 - lower) / delta), 1.0 + (2.0 * (upper - y2) / delta)))
+    beta = np.empty((2, len(delta)))
+    beta[0], beta[1] = 1.0 + (2.0 * (y1 - lower) / delta), 1.0 + (2.0 * (upper - y2) / delta)
     betaq = _betaq(beta, exponent, root, rand)
     c1 = 0.5 * ((y1 + y2) - betaq[0] * delta)
     c2 = 0.5 * ((y1 + y2) + betaq[1] * delta)
     child1, child2 = np.where(sm, c1, c2), np.where(sm, c2, c1)
-    exchange = np.concatenate([v for _, v in draws]) < np.broadcast_to(prob_bin, crossing.shape)[crossing]
+    exchange = np.concatenate([v for _, v in draws]) < prob_bin.repeat(n_var, axis=2)[crossing]
     swap = np.bitwise_xor(exchange, p1 > p2)
     crossed = parents.copy()
     crossed[:, 0][crossing] = np.where(swap, child2, child1)
     crossed[:, 1][crossing] = np.where(swap, child1, child2)
-    np.clip(crossed, lower, upper, out=crossed)  # repair_clamp
+    _clip(crossed, lower, upper)  # repair_clamp
     # A mating that does not cross passes its parents on as they are.
     return np.where(mates[:, None, :, None], crossed, parents)
 
@@ -245,7 +251,7 @@ def mutate(operators: Operators, X: np.ndarray, random_states: Sequence[np.rando
     deltaq = np.where(rand <= 0.5, d_below, d_above)
     mutated = X.copy()
     mutated[mut] = values + deltaq * (upper - lower)
-    np.clip(mutated, lower, upper, out=mutated)  # mut_pm's bounds, then set_to_bounds_if_outside
+    _clip(mutated, lower, upper)  # mut_pm's bounds, then set_to_bounds_if_outside
     return np.where((picked <= operators.mutation_prob)[..., None], mutated, X)
 
 
@@ -275,12 +281,12 @@ def crowding_distances(values: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     """
     n_obj = values.shape[1]
     columns = np.arange(n_obj)
-    segment = np.repeat(np.arange(len(sizes)), sizes)
-    by_value = np.argsort(values, axis=0, kind="stable")
-    order = by_value[np.argsort(segment[by_value], axis=0, kind="stable"), columns]
+    segment = np.arange(len(sizes)).repeat(sizes)
+    by_value = values.argsort(axis=0, kind="stable")
+    order = by_value[segment[by_value].argsort(axis=0, kind="stable"), columns]
     ordered = values[order, columns]
-    ends = np.cumsum(sizes) - 1
-    starts = ends - sizes + 1
+    bounds = sizes.cumsum()
+    starts, ends = bounds - sizes, bounds - 1
     # Within each front, pymoo's vstack([F, inf]) - vstack([-inf, F]), divided by the front's range (NaN if 0).
     below, above = np.empty_like(ordered), np.empty_like(ordered)
     below[1:], above[:-1] = ordered[:-1], ordered[1:]
@@ -290,7 +296,7 @@ def crowding_distances(values: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     # pymoo sets the NaN quotients to 0; the others are >= 0, so fmax(q, 0) does the same.
     both = np.empty_like(ordered)
     both[order, columns] = np.fmax((ordered - below) / norm, 0.0) + np.fmax((above - ordered) / norm, 0.0)
-    distance = np.sum(both, axis=1) / n_obj
+    distance = both.sum(axis=1) / n_obj
     distance[(sizes <= 2)[segment]] = np.inf  # FunctionalDiversity: fronts of one or two individuals
     return distance
 
@@ -330,7 +336,7 @@ def rank_and_crowding(
     for i, (ranked, rs) in enumerate(zip(members, random_states)):
         front_sizes = sizes[first : first + len(fronts[i])]
         first += len(front_sizes)
-        ranks = np.repeat(np.arange(len(front_sizes)), front_sizes)
+        ranks = np.arange(len(front_sizes)).repeat(front_sizes)
         distance = distances[start : start + len(ranked)]
         start += len(ranked)
         kept = slice(n_survive)
