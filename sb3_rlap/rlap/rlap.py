@@ -129,7 +129,7 @@ class RLAP(DecisionModule, Imitation, RewardLearning, SeparateActorLearningRate)
         mode's guards while the critic ranks the replay buffer's transitions as their realised returns do,
         ``rlap/critic_trust_rank``; the paper's behaviour otherwise)
     :param planner: ``"pymoo"`` (the default: pymoo's NSGA-II for RLAP-MOP, its GA for RLAP-SOP), ``"torch"``
-        (the same searches batched in torch, several times faster), or a
+        (the same searches batched in torch: faster, most with several envs), or a
         :class:`~sb3_rlap.planners.Planner` subclass or a function returning a planner, built with the
         planner's settings (``planner_kwargs`` over their defaults)
     :param kwargs: the SB3 algorithm's other arguments and ``actor_learning_rate``
