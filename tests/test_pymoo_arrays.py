@@ -165,9 +165,7 @@ def test_resumed_plans_are_minimizes(task, kind, n_generations):
     assert previous is not None
     moved = states + 0.01  # the next step's states
     ours = planner.resume(moved, model.planning_model, np.random.default_rng(6), previous, n_generations)
-    reference = minimize_plan(
-        planner, moved, model.planning_model, np.random.default_rng(6), previous, n_generations
-    )
+    reference = minimize_plan(planner, moved, model.planning_model, np.random.default_rng(6), previous, n_generations)
     assert_same_plan(ours, reference)
 
 
