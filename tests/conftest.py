@@ -25,6 +25,26 @@ PLANNER_KEYS = (
 )
 
 
+#: Arguments the library no longer takes (the record names them, with the commit that ran them).
+REMOVED_ARGUMENTS = (
+    "execute_plans",
+    "trust_region",
+    "plan_acceptance",
+    "acceptance_margin",
+    "imitation_filter",
+    "warm_start",
+    "trust_threshold",
+    "trust_estimate",
+    "trust_unestimated",
+    "trust_exit_threshold",
+    "trust_window",
+    "trust_freq",
+    "planner_backend",
+    "planner_class",
+    "gate_imitation",
+)
+
+
 def tiny_kwargs(**overrides):
     """Constructor arguments for a fast run that still plans often on the cart-pole (the planner's settings among
     ``overrides`` go into ``planner_kwargs``)."""

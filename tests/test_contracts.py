@@ -12,29 +12,13 @@ from stable_baselines3 import DDPG, SAC, TD3
 
 from sb3_rlap import RLAP_MOP, RLAP_MOP_SAC, RLAP_MOP_TD3, RLAP_SOP, RLAP_SOP_TD3
 from sb3_rlap.planners.torch_backend import TorchGAPlanner, TorchNSGA2Planner
-from tests.conftest import CARTPOLE, tiny_kwargs
+from tests.conftest import CARTPOLE, REMOVED_ARGUMENTS, tiny_kwargs
 
 VARIANTS = {RLAP_MOP: DDPG, RLAP_SOP: DDPG, RLAP_MOP_TD3: TD3, RLAP_SOP_TD3: TD3, RLAP_MOP_SAC: SAC}
 IDS = [cls.__name__ for cls in VARIANTS]
 #: Arguments SB3 itself keeps elsewhere: the env (``get_env()``), the policy (built from ``policy_class``) and the
 #: planner (built from ``planner_class``, as SB3 builds its policy).
 ELSEWHERE = {"policy", "env", "_init_setup_model", "planner"}
-#: The study's arguments, which left the library (their runs reproduce from the commit that had them).
-REMOVED = (
-    "execute_plans",
-    "trust_region",
-    "plan_acceptance",
-    "acceptance_margin",
-    "imitation_filter",
-    "warm_start",
-    "trust_threshold",
-    "trust_estimate",
-    "trust_unestimated",
-    "trust_exit_threshold",
-    "trust_window",
-    "trust_freq",
-    "planner_backend",
-)
 DANGER_OBS = np.array([0.27, 0.0, 0.0, 0.0], dtype=np.float32)  # the pole near its bound
 
 
@@ -53,7 +37,7 @@ def _tiny(cls: type, **overrides):
 def test_the_surface_is_the_base_plus_at_most_15_and_none_of_the_studys_knobs(cls: type) -> None:
     ours, base = _arguments(cls), _arguments(VARIANTS[cls])
     assert len(ours) - len(base) <= 15
-    assert not set(REMOVED) & set(ours)
+    assert not set(REMOVED_ARGUMENTS) & set(ours)
     doc = cls.__doc__ or ""
     assert "MlpPolicy" in doc and "CnnPolicy" not in doc and "MultiInputPolicy" not in doc
 

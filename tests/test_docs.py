@@ -25,6 +25,7 @@ import textwrap
 import pytest
 
 import sb3_rlap
+from tests.conftest import PLANNER_KEYS, REMOVED_ARGUMENTS
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -50,36 +51,6 @@ STUDY_RECORD = {
     "a seed set's name": re.compile(r"\b(?:tuning|report|fresh)\s+seeds?\b", re.IGNORECASE),
     "the word session": re.compile(r"\bsessions?\b", re.IGNORECASE),
 }
-
-#: Arguments the library no longer takes (the record names them, with the commit that ran them).
-REMOVED_ARGUMENTS = (
-    "execute_plans",
-    "trust_region",
-    "plan_acceptance",
-    "acceptance_margin",
-    "imitation_filter",
-    "warm_start",
-    "trust_threshold",
-    "trust_estimate",
-    "trust_unestimated",
-    "trust_exit_threshold",
-    "trust_window",
-    "trust_freq",
-    "planner_backend",
-    "planner_class",
-    "gate_imitation",
-)
-#: The planner's settings: keys of ``planner_kwargs`` now, never arguments of their own.
-PLANNER_KEYS = (
-    "population_size",
-    "n_generations",
-    "n_candidates",
-    "selection",
-    "planning_objectives",
-    "primary_objective",
-    "objective_weights",
-    "warm_generations",
-)
 
 FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```", re.MULTILINE | re.DOTALL)
 
